@@ -1,0 +1,37 @@
+/* Tait equation of state, PHYSICS.md: p = B ((rho/rho0)^gamma - 1) + p_b, B = rho0 c0^2 / gamma. */
+#pragma once
+#include <petscsys.h>
+
+typedef struct {
+  PetscReal rho0, c0, gamma, p_background;
+} HbsphEOS;
+
+static inline PetscReal HbsphEOSB(const HbsphEOS *e)
+{
+  return e->rho0 * e->c0 * e->c0 / e->gamma;
+}
+
+static inline PetscReal HbsphEOSPressure(const HbsphEOS *e, PetscReal rho)
+{
+  const PetscReal x = rho / e->rho0;
+  PetscReal       xg;
+  if (e->gamma == 7.0) { /* the common case without pow() */
+    const PetscReal x2 = x * x, x3 = x2 * x;
+    xg = x3 * x3 * x;
+  } else xg = PetscPowReal(x, e->gamma);
+  return HbsphEOSB(e) * (xg - 1.0) + e->p_background;
+}
+
+/* Inverse: rho(p). Pressures below the EOS's tension limit (p_b - B) map to zero density. */
+static inline PetscReal HbsphEOSDensity(const HbsphEOS *e, PetscReal p)
+{
+  const PetscReal base = (p - e->p_background) / HbsphEOSB(e) + 1.0;
+  if (base <= 0.0) return 0.0;
+  return e->rho0 * PetscPowReal(base, 1.0 / e->gamma);
+}
+
+/* Speed of sound at density rho: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma-1). */
+static inline PetscReal HbsphEOSSoundSpeed(const HbsphEOS *e, PetscReal rho)
+{
+  return e->c0 * PetscPowReal(rho / e->rho0, 0.5 * (e->gamma - 1.0));
+}

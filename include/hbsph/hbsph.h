@@ -1,0 +1,136 @@
+/* The simulation object and the interfaces of hbsph's modules. */
+#pragma once
+#include <petscsnes.h>
+#include <hbsph/kernel.h>
+#include <hbsph/eos.h>
+#include <hbsph/rheology.h>
+#include <hbsph/viscous_pair.h>
+#include <hbsph/particles.h>
+#include <hbsph/domain.h>
+#include <hbsph/neighbours.h>
+#include <hbsph/log_events.h>
+
+typedef struct _n_HbsphSim *HbsphSim;
+
+typedef enum { HBSPH_VISCOUS_EXPLICIT, HBSPH_VISCOUS_IMPLICIT } HbsphViscousScheme;
+extern const char *const HbsphViscousSchemes[];
+extern const char *const HbsphViscosityMeans[];
+
+/* The terms a scene needs; the time loop computes only those. */
+typedef struct {
+  PetscBool continuity;   /* D rho / Dt from the velocity divergence */
+  PetscBool delta_sph;    /* the diffusive term of delta-SPH (needs the renormalised density gradient) */
+  PetscBool pressure;     /* pressure acceleration from the Tait EOS */
+  PetscBool body_force;   /* constant body force per unit mass */
+  PetscBool viscosity;    /* generalised-Newtonian viscous term */
+  PetscBool walls;        /* ghost-particle walls (wall pressure) */
+  PetscBool free_surface; /* free-surface treatment (none of the current scenes) */
+} HbsphTerms;
+
+/* A scene: geometry, particles, boundaries, body force, the terms it needs, and its exact solution. */
+typedef struct {
+  char      name[64];
+  PetscReal lo[HBSPH_MAX_DIM], hi[HBSPH_MAX_DIM];
+  PetscBool periodic[HBSPH_MAX_DIM];
+  PetscReal u_ref; /* velocity scale (for c0 and reports) */
+  PetscBool has_exact;
+  PetscInt  ny;     /* resolution label the scene reports */
+  PetscReal height; /* scene-specific geometry */
+  PetscReal G;      /* pressure gradient magnitude */
+  PetscErrorCode (*exact)(HbsphSim, const PetscReal *x, PetscReal *u);
+  PetscErrorCode (*create_particles)(HbsphSim);
+} HbsphScene;
+
+typedef PetscErrorCode (*HbsphSceneCreateFn)(HbsphSim, HbsphScene *);
+
+typedef struct _n_HbsphViscousSolver *HbsphViscousSolver;
+
+struct _n_HbsphSim {
+  MPI_Comm    comm;
+  PetscMPIInt rank, size;
+  PetscInt    dim;
+
+  /* discretisation and physics */
+  PetscReal           dx, h, skin;
+  HbsphKernel         kernel;
+  HbsphEOS            eos;
+  char                rheology_name[64];
+  HbsphRheologyFn     mu_fn;
+  HbsphRheologyParams rheo;
+  HbsphViscosityMean  visc_mean;
+  PetscReal           eta2;  /* (eta h)^2 in the viscous denominator */
+  PetscReal           delta; /* delta-SPH coefficient */
+  PetscReal           body[HBSPH_MAX_DIM];
+  HbsphTerms          terms;
+  HbsphScene          scene;
+
+  /* time stepping */
+  HbsphViscousScheme scheme;
+  PetscReal          theta;
+  PetscReal          t, t_final, dt, dt_fixed, cfl, cforce, cvisc, dt_floor, steady_tol;
+  PetscInt           step, max_steps, max_retries;
+  PetscReal          umax, amax, mumax, rate; /* diagnostics of the last step */
+  PetscBool          steady;
+
+  /* parallel particles */
+  HbsphParticles     *P;
+  HbsphDomain        *D;
+  HbsphNeighbours    *N;
+  PetscBool           lists_changed; /* neighbour lists rebuilt since the last matrix set-up */
+  HbsphViscousSolver  vs;
+
+  /* output and reports */
+  char           output_dir[PETSC_MAX_PATH_LEN];
+  PetscInt       output_interval, progress_interval, snapshots_written;
+  PetscLogDouble wall_start, wall_last_progress;
+  PetscInt64     snes_its, ksp_its, solves, n_fluid_global, n_total_global;
+  PetscReal      err_l2, err_linf;
+  PetscInt       n_hist, cap_hist;
+  PetscReal     *hist; /* (wall seconds, t, err_l2) triples */
+  PetscInt       step_last_progress;
+  char           stop_reason[256];
+};
+
+/* sim.c */
+PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim);
+PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim);
+PetscErrorCode HbsphSimSetUp(HbsphSim sim);
+PetscErrorCode HbsphSimDestroy(HbsphSim *sim);
+PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer);
+
+/* scene.c */
+PetscErrorCode HbsphSceneRegisterAll(void);
+PetscErrorCode HbsphSceneRegister(const char name[], HbsphSceneCreateFn fn);
+PetscErrorCode HbsphSceneFinalizePackage(void);
+extern PetscFunctionList HbsphSceneList;
+/* rheology.c */
+PetscErrorCode HbsphRheologyRegisterAll(void);
+PetscErrorCode HbsphRheologyFinalizePackage(void);
+extern PetscFunctionList HbsphRheologyList;
+PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal *G);
+/* eos_wall.c */
+PetscErrorCode HbsphComputePressure(HbsphSim sim);
+/* continuity.c */
+PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim);
+PetscErrorCode HbsphComputeContinuity(HbsphSim sim);
+/* pressure.c */
+PetscErrorCode HbsphComputePressureAcceleration(HbsphSim sim);
+/* viscous.c */
+PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av);
+/* viscous_solver.c */
+PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs);
+PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs);
+PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converged);
+/* timeloop.c */
+PetscErrorCode HbsphSimRun(HbsphSim sim);
+PetscErrorCode HbsphSimComputeDt(HbsphSim sim);
+/* report.c */
+PetscErrorCode HbsphSimComputeError(HbsphSim sim, PetscReal *l2, PetscReal *linf);
+PetscErrorCode HbsphReportProgress(HbsphSim sim, PetscBool force);
+PetscErrorCode HbsphReportWrite(HbsphSim sim);
+/* output.c */
+PetscErrorCode HbsphOutputPrepare(HbsphSim sim);
+PetscErrorCode HbsphOutputSnapshot(HbsphSim sim);
+PetscErrorCode HbsphOutputFinalize(HbsphSim sim);
+PetscErrorCode HbsphViscousSolverGetSNESType(HbsphViscousSolver vs, SNESType *type);
+PetscErrorCode HbsphSimCheckOptionsUsed(HbsphSim sim);

@@ -1,0 +1,19 @@
+/* Cell-linked-list neighbour search: for every owned particle, its neighbours (owned and ghost)
+   within `reach` (support + Verlet skin), as a CSR list. Separation vectors are plain differences,
+   since ghosts carry their periodic shift in their positions. */
+#pragma once
+#include <hbsph/particles.h>
+
+typedef struct {
+  PetscInt  n;        /* rows: owned particles */
+  PetscInt *offset;   /* n + 1 */
+  PetscInt *idx;      /* offset[n] */
+  PetscInt  capacity; /* of idx */
+  PetscReal reach;
+  /* binning scratch */
+  PetscInt *cell_start, *cell_particles, ncap_cells, npart_cap;
+} HbsphNeighbours;
+
+PetscErrorCode HbsphNeighboursCreate(PetscReal reach, HbsphNeighbours **N);
+PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N);
+PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P);

@@ -1,0 +1,53 @@
+/* The particle store: owned particles first (fluid, then wall), halo ghosts after them.
+     [0, n_fluid)            owned fluid particles (the unknowns of the viscous solve)
+     [n_fluid, n_owned)      owned wall particles
+     [n_owned, n_owned + n_ghost)  ghost copies of other ranks' particles and periodic images
+   Fields are structure-of-arrays; "migrating" fields travel with a particle to its new owner, the others
+   are scratch recomputed every step. */
+#pragma once
+#include <petscsys.h>
+#include <hbsph/kernel.h>
+
+typedef enum { HBSPH_KIND_FLUID = 0, HBSPH_KIND_WALL = 1 } HbsphKind;
+
+typedef struct {
+  PetscInt dim;
+  PetscInt n_owned, n_fluid, n_ghost, capacity;
+
+  /* migrating */
+  PetscReal *x;    /* position, dim */
+  PetscReal *u;    /* velocity, dim */
+  PetscReal *rho;  /* density */
+  PetscReal *mass; /* mass */
+  PetscReal *gid;  /* global identity (exact in a double up to 2^53) */
+  PetscReal *kind; /* HbsphKind */
+  /* scratch */
+  PetscReal *p;       /* pressure */
+  PetscReal *gd;      /* shear rate */
+  PetscReal *mu;      /* effective viscosity */
+  PetscReal *drho;    /* D rho / Dt */
+  PetscReal *acc;     /* acceleration of the explicit step (pressure + body), dim */
+  PetscReal *gradrho; /* renormalised density gradient, dim */
+  PetscReal *uold;    /* velocity at the start of the step, dim */
+  PetscReal *xref;    /* position at the last neighbour-list build, dim */
+  PetscReal *shift;   /* ghosts: periodic shift added to the owner's position, dim */
+  PetscReal *av;      /* viscous acceleration, dim */
+  PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
+} HbsphParticles;
+
+#define HBSPH_PARTICLE_MIGRATING_FIELDS 6
+
+PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P);
+PetscErrorCode HbsphParticlesDestroy(HbsphParticles **P);
+PetscErrorCode HbsphParticlesReserve(HbsphParticles *P, PetscInt capacity);
+PetscErrorCode HbsphParticlesRecordSize(const HbsphParticles *P, PetscInt *record);
+PetscErrorCode HbsphParticlesPack(const HbsphParticles *P, PetscInt i, PetscReal *record);
+PetscErrorCode HbsphParticlesUnpack(HbsphParticles *P, PetscInt i, const PetscReal *record);
+PetscErrorCode HbsphParticlesAppend(HbsphParticles *P, const PetscReal *x, const PetscReal *u, PetscReal rho, PetscReal mass, PetscInt64 gid, HbsphKind kind);
+PetscErrorCode HbsphParticlesCountFluid(HbsphParticles *P);
+PetscErrorCode HbsphParticlesGlobalCounts(const HbsphParticles *P, MPI_Comm comm, PetscInt64 *n_fluid, PetscInt64 *n_total);
+
+static inline PetscBool HbsphIsFluid(const HbsphParticles *P, PetscInt i)
+{
+  return P->kind[i] == (PetscReal)HBSPH_KIND_FLUID ? PETSC_TRUE : PETSC_FALSE;
+}

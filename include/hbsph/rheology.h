@@ -1,0 +1,68 @@
+/* Generalised-Newtonian rheology models, PHYSICS.md "Rheology". Each returns the effective viscosity
+   mu_eff(gd) and its derivative d mu_eff / d gd (Newton needs it). All but Newtonian and Papanastasiou's
+   yield term are regularised as a bi-viscosity model (Tanner & Milthorpe): below gd0 the viscosity is
+   held at its value at gd0, so mu is continuous there and d mu / d gd = 0 below. */
+#pragma once
+#include <petscsys.h>
+
+typedef struct {
+  PetscReal k;      /* consistency (Pa s^n); the viscosity for Newtonian */
+  PetscReal n;      /* flow index */
+  PetscReal tau0;   /* yield stress (Pa) */
+  PetscReal gamma0; /* regularisation shear rate gd0 (1/s) */
+  PetscReal m;      /* Papanastasiou exponent (s) */
+} HbsphRheologyParams;
+
+typedef void (*HbsphRheologyFn)(const HbsphRheologyParams *, PetscReal gd, PetscReal *mu, PetscReal *dmu);
+
+static inline void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  (void)gd;
+  *mu  = p->k;
+  *dmu = 0.0;
+}
+
+/* Herschel-Bulkley: mu = k gd^(n-1) + tau0 / gd for gd >= gd0, constant below. */
+static inline void HbsphRheologyHerschelBulkley(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  const PetscReal g   = gd >= p->gamma0 ? gd : p->gamma0;
+  const PetscReal pw  = p->n == 1.0 ? p->k : p->k * PetscPowReal(g, p->n - 1.0);
+  *mu                 = pw + p->tau0 / g;
+  *dmu                = gd >= p->gamma0 ? ((p->n - 1.0) * pw - p->tau0 / g) / g : 0.0;
+}
+
+/* Bingham: Herschel-Bulkley with n = 1. */
+static inline void HbsphRheologyBingham(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  HbsphRheologyParams q = *p;
+  q.n                   = 1.0;
+  HbsphRheologyHerschelBulkley(&q, gd, mu, dmu);
+}
+
+/* Power law: Herschel-Bulkley with tau0 = 0. */
+static inline void HbsphRheologyPowerLaw(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  HbsphRheologyParams q = *p;
+  q.tau0                = 0.0;
+  HbsphRheologyHerschelBulkley(&q, gd, mu, dmu);
+}
+
+/* Herschel-Bulkley-Papanastasiou: mu = k gd^(n-1) + tau0 (1 - exp(-m gd)) / gd; the power-law part is
+   regularised at gd0 as above, the yield part is smooth (it tends to tau0 m as gd -> 0). */
+static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  const PetscReal g  = gd >= p->gamma0 ? gd : p->gamma0;
+  const PetscReal pw = p->n == 1.0 ? p->k : p->k * PetscPowReal(g, p->n - 1.0);
+  const PetscReal x  = p->m * gd;
+  PetscReal       f, df; /* f(x) = (1 - e^-x) / x and f'(x) */
+  if (x < 1e-4) {
+    f  = 1.0 - x / 2.0 + x * x / 6.0 - x * x * x / 24.0;
+    df = -0.5 + x / 3.0 - x * x / 8.0;
+  } else {
+    const PetscReal e = PetscExpReal(-x), omx = -expm1(-x);
+    f  = omx / x;
+    df = (x * e - omx) / (x * x);
+  }
+  *mu  = pw + p->tau0 * p->m * f;
+  *dmu = (gd >= p->gamma0 ? (p->n - 1.0) * pw / g : 0.0) + p->tau0 * p->m * p->m * df;
+}

@@ -1,0 +1,29 @@
+/* The Morris / Shao-Lo viscous pair term, PHYSICS.md "Viscous step":
+     a_v,i = sum_j mu_ij K_ij (u_j - u_i),
+     K_ij  = -4 m_j (r_ij . grad_i W_ij) / (rho_i (rho_i + rho_j) (r^2 + eta^2)) >= 0.
+   With grad_i W_ij = F(r) r_ij, r_ij . grad_i W_ij = F r^2. Shared by the residual, the matrices and the tests. */
+#pragma once
+#include <petscsys.h>
+
+static inline PetscReal HbsphViscousK(PetscReal m_j, PetscReal rho_i, PetscReal rho_j, PetscReal F, PetscReal r2, PetscReal eta2)
+{
+  return -4.0 * m_j * F * r2 / (rho_i * (rho_i + rho_j) * (r2 + eta2));
+}
+
+typedef enum { HBSPH_VISC_MEAN_ARITHMETIC, HBSPH_VISC_MEAN_HARMONIC } HbsphViscosityMean;
+
+static inline PetscReal HbsphViscosityPairMean(HbsphViscosityMean mean, PetscReal mu_i, PetscReal mu_j)
+{
+  if (mean == HBSPH_VISC_MEAN_HARMONIC) return 2.0 * mu_i * mu_j / (mu_i + mu_j);
+  return 0.5 * (mu_i + mu_j);
+}
+
+/* d mu_ij / d mu_i */
+static inline PetscReal HbsphViscosityPairMeanDerivative(HbsphViscosityMean mean, PetscReal mu_i, PetscReal mu_j)
+{
+  if (mean == HBSPH_VISC_MEAN_HARMONIC) {
+    const PetscReal s = mu_i + mu_j;
+    return 2.0 * mu_j * mu_j / (s * s);
+  }
+  return 0.5;
+}

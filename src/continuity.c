@@ -1,0 +1,107 @@
+/* delta-SPH continuity, PHYSICS.md "Equation of state and continuity":
+     D rho_i/Dt = -rho_i sum_j (u_j - u_i) . grad_i W_ij V_j + delta h c0 D_i,
+     D_i = 2 sum_j psi_ij (r_ji . grad_i W_ij) / r^2 V_j,  psi_ij = (rho_j - rho_i) - (<grad rho>_i + <grad rho>_j) . r_ji / 2,
+     <grad rho>_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j,  L_i = [ sum_j grad_i W_ij (x) r_ji V_j ]^-1.
+   The divergence runs over all neighbours (walls at rest); the diffusive term and the renormalised
+   gradient over fluid neighbours only, since wall densities are set by the wall pressure, not evolved. */
+#include <hbsph/hbsph.h>
+
+/* Invert a dim x dim matrix; returns PETSC_FALSE if it is (nearly) singular. */
+static PetscBool Invert(PetscInt d, const PetscReal *M, PetscReal *Minv)
+{
+  if (d == 2) {
+    const PetscReal det = M[0] * M[3] - M[1] * M[2];
+    if (PetscAbsReal(det) < 1e-12 * (PetscAbsReal(M[0] * M[3]) + PetscAbsReal(M[1] * M[2]) + 1e-300)) return PETSC_FALSE;
+    Minv[0] = M[3] / det;
+    Minv[1] = -M[1] / det;
+    Minv[2] = -M[2] / det;
+    Minv[3] = M[0] / det;
+    return PETSC_TRUE;
+  }
+  const PetscReal c00 = M[4] * M[8] - M[5] * M[7], c01 = M[5] * M[6] - M[3] * M[8], c02 = M[3] * M[7] - M[4] * M[6];
+  const PetscReal det = M[0] * c00 + M[1] * c01 + M[2] * c02;
+  PetscReal       scale = 0.0;
+  for (PetscInt k = 0; k < 9; k++) scale = PetscMax(scale, PetscAbsReal(M[k]));
+  if (PetscAbsReal(det) < 1e-12 * scale * scale * scale || scale == 0.0) return PETSC_FALSE;
+  Minv[0] = c00 / det;
+  Minv[1] = (M[2] * M[7] - M[1] * M[8]) / det;
+  Minv[2] = (M[1] * M[5] - M[2] * M[4]) / det;
+  Minv[3] = c01 / det;
+  Minv[4] = (M[0] * M[8] - M[2] * M[6]) / det;
+  Minv[5] = (M[2] * M[3] - M[0] * M[5]) / det;
+  Minv[6] = c02 / det;
+  Minv[7] = (M[1] * M[6] - M[0] * M[7]) / det;
+  Minv[8] = (M[0] * M[4] - M[1] * M[3]) / det;
+  return PETSC_TRUE;
+}
+
+PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal M[9] = {0}, Minv[9], g[HBSPH_MAX_DIM] = {0, 0, 0};
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      if (!HbsphIsFluid(P, j)) continue;
+      PetscReal rji[HBSPH_MAX_DIM], r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) {
+        rji[k] = P->x[j * d + k] - P->x[i * d + k];
+        r2 += rji[k] * rji[k];
+      }
+      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2)), Vj = P->mass[j] / P->rho[j];
+      /* grad_i W_ij = F r_ij = -F r_ji */
+      for (PetscInt a = 0; a < d; a++) {
+        const PetscReal gw = -F * rji[a] * Vj;
+        g[a] += (P->rho[j] - P->rho[i]) * gw;
+        for (PetscInt b = 0; b < d; b++) M[a * d + b] += gw * rji[b];
+      }
+    }
+    if (Invert(d, M, Minv)) {
+      for (PetscInt a = 0; a < d; a++) {
+        PetscReal s = 0.0;
+        for (PetscInt b = 0; b < d; b++) s += Minv[a * d + b] * g[b];
+        P->gradrho[i * d + a] = s;
+      }
+    } else
+      for (PetscInt a = 0; a < d; a++) P->gradrho[i * d + a] = 0.0;
+  }
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->gradrho, d));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphComputeContinuity(HbsphSim sim)
+{
+  HbsphParticles *P    = sim->P;
+  const PetscInt  d    = P->dim;
+  const PetscReal coef = sim->delta * sim->h * sim->eos.c0;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal div = 0.0, Di = 0.0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0, du = 0.0;
+      for (PetscInt k = 0; k < d; k++) {
+        rij[k] = P->x[i * d + k] - P->x[j * d + k];
+        r2 += rij[k] * rij[k];
+      }
+      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2)), Vj = P->mass[j] / P->rho[j];
+      for (PetscInt k = 0; k < d; k++) du += (P->u[j * d + k] - P->u[i * d + k]) * F * rij[k];
+      div += du * Vj;
+      if (sim->terms.delta_sph && HbsphIsFluid(P, j)) {
+        PetscReal psi = P->rho[j] - P->rho[i];
+        for (PetscInt k = 0; k < d; k++) psi -= 0.5 * (P->gradrho[i * d + k] + P->gradrho[j * d + k]) * (-rij[k]);
+        Di += 2.0 * psi * (-F) * Vj; /* (r_ji . grad_i W_ij) / r^2 = -F */
+      }
+    }
+    P->drho[i] = -P->rho[i] * div + coef * Di;
+  }
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,46 @@
+/* Pressure from the Tait EOS for fluid particles, and the wall pressure of Adami, Hu & Adams (2012):
+     p_w = [ sum_f p_f W_wf + (b - a_w) . sum_f rho_f r_wf W_wf ] / sum_f W_wf,   r_wf = x_w - x_f,
+   walls at rest (a_w = 0); a wall's density follows from its pressure through the inverse EOS so that
+   the pressure force p/rho^2 is consistent. Walls with no fluid in reach keep p_background, rho0. */
+#include <hbsph/hbsph.h>
+
+PetscErrorCode HbsphComputePressure(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim, nloc = P->n_owned + P->n_ghost;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_EOS_WALL, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < nloc; i++)
+    if (HbsphIsFluid(P, i)) P->p[i] = HbsphEOSPressure(&sim->eos, P->rho[i]);
+  if (sim->terms.walls) {
+    for (PetscInt w = P->n_fluid; w < P->n_owned; w++) {
+      PetscReal sw = 0.0, sp = 0.0, srr[HBSPH_MAX_DIM] = {0, 0, 0};
+      for (PetscInt q = sim->N->offset[w]; q < sim->N->offset[w + 1]; q++) {
+        const PetscInt f = sim->N->idx[q];
+        if (!HbsphIsFluid(P, f)) continue;
+        PetscReal r2 = 0.0, rwf[HBSPH_MAX_DIM];
+        for (PetscInt k = 0; k < d; k++) {
+          rwf[k] = P->x[w * d + k] - P->x[f * d + k];
+          r2 += rwf[k] * rwf[k];
+        }
+        const PetscReal W = HbsphKernelW(&sim->kernel, PetscSqrtReal(r2));
+        sw += W;
+        sp += P->p[f] * W;
+        for (PetscInt k = 0; k < d; k++) srr[k] += P->rho[f] * rwf[k] * W;
+      }
+      if (sw > 0.0) {
+        P->p[w]   = (sp + HbsphDot(d, sim->body, srr)) / sw;
+        P->rho[w] = HbsphEOSDensity(&sim->eos, P->p[w]);
+        if (P->rho[w] <= 0.0) P->rho[w] = sim->eos.rho0 * 1e-3; /* beyond the EOS's tension limit */
+      } else {
+        P->p[w]   = sim->eos.p_background;
+        P->rho[w] = sim->eos.rho0;
+      }
+    }
+    PetscCall(HbsphHaloUpdate(sim->D, P, P->p, 1));
+    PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
+  }
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_EOS_WALL, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}

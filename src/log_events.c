@@ -1,0 +1,37 @@
+#include <hbsph/log_events.h>
+
+PetscClassId  HBSPH_CLASSID;
+PetscLogEvent HBSPH_EVENT_PARTITION, HBSPH_EVENT_MIGRATE, HBSPH_EVENT_HALO_BUILD, HBSPH_EVENT_HALO_UPDATE, HBSPH_EVENT_NEIGHBOURS;
+PetscLogEvent HBSPH_EVENT_EOS_WALL, HBSPH_EVENT_DENSITY_GRADIENT, HBSPH_EVENT_CONTINUITY, HBSPH_EVENT_PRESSURE, HBSPH_EVENT_RHEOLOGY;
+PetscLogEvent HBSPH_EVENT_VISC_EXPLICIT, HBSPH_EVENT_VISC_RESIDUAL, HBSPH_EVENT_VISC_MATRIX, HBSPH_EVENT_VISC_SOLVE, HBSPH_EVENT_OUTPUT, HBSPH_EVENT_REPORT;
+PetscLogStage HBSPH_STAGE_SETUP, HBSPH_STAGE_TIMELOOP, HBSPH_STAGE_IO;
+
+PetscErrorCode HbsphLogEventsRegister(void)
+{
+  static PetscBool registered = PETSC_FALSE;
+
+  PetscFunctionBeginUser;
+  if (registered) PetscFunctionReturn(0);
+  registered = PETSC_TRUE;
+  PetscCall(PetscClassIdRegister("hbsph", &HBSPH_CLASSID));
+  PetscCall(PetscLogEventRegister("Partition", HBSPH_CLASSID, &HBSPH_EVENT_PARTITION));
+  PetscCall(PetscLogEventRegister("Migrate", HBSPH_CLASSID, &HBSPH_EVENT_MIGRATE));
+  PetscCall(PetscLogEventRegister("HaloBuild", HBSPH_CLASSID, &HBSPH_EVENT_HALO_BUILD));
+  PetscCall(PetscLogEventRegister("HaloUpdate", HBSPH_CLASSID, &HBSPH_EVENT_HALO_UPDATE));
+  PetscCall(PetscLogEventRegister("NeighbourSearch", HBSPH_CLASSID, &HBSPH_EVENT_NEIGHBOURS));
+  PetscCall(PetscLogEventRegister("EOSWallPressure", HBSPH_CLASSID, &HBSPH_EVENT_EOS_WALL));
+  PetscCall(PetscLogEventRegister("DensityGradient", HBSPH_CLASSID, &HBSPH_EVENT_DENSITY_GRADIENT));
+  PetscCall(PetscLogEventRegister("Continuity", HBSPH_CLASSID, &HBSPH_EVENT_CONTINUITY));
+  PetscCall(PetscLogEventRegister("PressureForce", HBSPH_CLASSID, &HBSPH_EVENT_PRESSURE));
+  PetscCall(PetscLogEventRegister("ShearRateMuEff", HBSPH_CLASSID, &HBSPH_EVENT_RHEOLOGY));
+  PetscCall(PetscLogEventRegister("ViscExplicit", HBSPH_CLASSID, &HBSPH_EVENT_VISC_EXPLICIT));
+  PetscCall(PetscLogEventRegister("ViscResidual", HBSPH_CLASSID, &HBSPH_EVENT_VISC_RESIDUAL));
+  PetscCall(PetscLogEventRegister("ViscMatrix", HBSPH_CLASSID, &HBSPH_EVENT_VISC_MATRIX));
+  PetscCall(PetscLogEventRegister("ViscSolve", HBSPH_CLASSID, &HBSPH_EVENT_VISC_SOLVE));
+  PetscCall(PetscLogEventRegister("Output", HBSPH_CLASSID, &HBSPH_EVENT_OUTPUT));
+  PetscCall(PetscLogEventRegister("Report", HBSPH_CLASSID, &HBSPH_EVENT_REPORT));
+  PetscCall(PetscLogStageRegister("Setup", &HBSPH_STAGE_SETUP));
+  PetscCall(PetscLogStageRegister("TimeLoop", &HBSPH_STAGE_TIMELOOP));
+  PetscCall(PetscLogStageRegister("IO", &HBSPH_STAGE_IO));
+  PetscFunctionReturn(0);
+}

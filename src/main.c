@@ -1,0 +1,35 @@
+static const char help[] = "hbsph: weakly-compressible SPH for Herschel-Bulkley (yield-stress) fluids,\n"
+                           "with an implicit viscous step solved by PETSc SNES.\n"
+                           "Usage: mpiexec -n 2 hbsph -options_file inputs/poiseuille.opts [options]\n";
+
+#include <hbsph/hbsph.h>
+
+int main(int argc, char **argv)
+{
+  HbsphSim  sim;
+  PetscBool help_only = PETSC_FALSE, failed;
+
+  PetscCall(PetscInitialize(&argc, &argv, NULL, help));
+  PetscCall(PetscOptionsHasHelp(NULL, &help_only));
+  PetscCall(HbsphSimCreate(PETSC_COMM_WORLD, &sim));
+  PetscCall(HbsphSimSetFromOptions(sim));
+  if (!help_only) PetscCall(HbsphOutputPrepare(sim));
+  PetscCall(HbsphSimSetUp(sim));
+  PetscCall(HbsphSimCheckOptionsUsed(sim));
+  if (help_only) {
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: -help given; set up only, nothing run.\n"));
+  } else {
+    PetscCall(HbsphSimView(sim, PETSC_VIEWER_STDOUT_WORLD));
+    PetscCall(HbsphSimRun(sim));
+    PetscCall(HbsphReportWrite(sim));
+    PetscCall(HbsphOutputFinalize(sim));
+  }
+  failed = sim->stop_reason[0] ? PETSC_TRUE : PETSC_FALSE;
+  if (failed) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: run stopped: %s\n", sim->stop_reason));
+  else if (!help_only) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: done: %" PetscInt_FMT " steps to t = %g%s; relative L2 error %g, Linf %g; reports in %s\n", sim->step, (double)sim->t, sim->steady ? " (steady)" : "", (double)sim->err_l2, (double)sim->err_linf, sim->output_dir));
+  PetscCall(HbsphSimDestroy(&sim));
+  PetscCall(HbsphSceneFinalizePackage());
+  PetscCall(HbsphRheologyFinalizePackage());
+  PetscCall(PetscFinalize());
+  return failed ? 1 : 0;
+}

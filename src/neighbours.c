@@ -1,0 +1,122 @@
+/* Cell-linked lists over the local particles (owned + ghosts), cells of width `reach`. */
+#include <hbsph/neighbours.h>
+#include <hbsph/log_events.h>
+
+PetscErrorCode HbsphNeighboursCreate(PetscReal reach, HbsphNeighbours **N)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(N));
+  (*N)->reach = reach;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N)
+{
+  PetscFunctionBeginUser;
+  if (!*N) PetscFunctionReturn(0);
+  PetscCall(PetscFree((*N)->offset));
+  PetscCall(PetscFree((*N)->idx));
+  PetscCall(PetscFree((*N)->cell_start));
+  PetscCall(PetscFree((*N)->cell_particles));
+  PetscCall(PetscFree(*N));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
+{
+  const PetscInt  d = P->dim, nloc = P->n_owned + P->n_ghost;
+  const PetscReal r2max = N->reach * N->reach;
+  PetscReal       lo[HBSPH_MAX_DIM] = {0, 0, 0}, hi[HBSPH_MAX_DIM] = {0, 0, 0}, w;
+  PetscInt        nc[HBSPH_MAX_DIM] = {1, 1, 1}, ncells = 1, *cellof, nnb = 1;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
+  for (PetscInt k = 0; k < d; k++) {
+    lo[k] = PETSC_MAX_REAL;
+    hi[k] = PETSC_MIN_REAL;
+    nnb *= 3;
+  }
+  for (PetscInt i = 0; i < nloc; i++)
+    for (PetscInt k = 0; k < d; k++) {
+      lo[k] = PetscMin(lo[k], P->x[i * d + k]);
+      hi[k] = PetscMax(hi[k], P->x[i * d + k]);
+    }
+  /* Cells of width >= reach; widen them if a stray particle would make the grid huge. */
+  w = N->reach;
+  for (;;) {
+    ncells = 1;
+    for (PetscInt k = 0; k < d; k++) {
+      nc[k] = nloc ? (PetscInt)PetscFloorReal((hi[k] - lo[k]) / w) + 1 : 1;
+      ncells *= nc[k];
+    }
+    if (ncells <= 4 * nloc + 64) break;
+    w *= 2.0;
+  }
+  if (ncells + 1 > N->ncap_cells) {
+    PetscCall(PetscFree(N->cell_start));
+    N->ncap_cells = 2 * (ncells + 1);
+    PetscCall(PetscMalloc1(N->ncap_cells, &N->cell_start));
+  }
+  if (nloc > N->npart_cap) {
+    PetscCall(PetscFree(N->cell_particles));
+    N->npart_cap = 2 * nloc;
+    PetscCall(PetscMalloc1(N->npart_cap, &N->cell_particles));
+  }
+  PetscCall(PetscMalloc1(nloc, &cellof));
+  PetscCall(PetscArrayzero(N->cell_start, ncells + 1));
+  for (PetscInt i = 0; i < nloc; i++) {
+    PetscInt c = 0;
+    for (PetscInt k = d - 1; k >= 0; k--) c = c * nc[k] + PetscMin(nc[k] - 1, (PetscInt)((P->x[i * d + k] - lo[k]) / w));
+    cellof[i] = c;
+    N->cell_start[c + 1]++;
+  }
+  for (PetscInt c = 0; c < ncells; c++) N->cell_start[c + 1] += N->cell_start[c];
+  for (PetscInt i = 0; i < nloc; i++) N->cell_particles[N->cell_start[cellof[i]]++] = i;
+  for (PetscInt c = ncells; c > 0; c--) N->cell_start[c] = N->cell_start[c - 1];
+  N->cell_start[0] = 0;
+
+  /* Rows for owned particles, in index order; columns in cell order. */
+  if (P->n_owned + 1 > N->n + 1 || !N->offset) {
+    PetscCall(PetscFree(N->offset));
+    PetscCall(PetscMalloc1(P->n_owned + 1, &N->offset));
+  }
+  N->n         = P->n_owned;
+  N->offset[0] = 0;
+  for (PetscInt i = 0; i < P->n_owned; i++) {
+    PetscInt ic[HBSPH_MAX_DIM] = {0, 0, 0}, c = cellof[i];
+    for (PetscInt k = 0; k < d; k++) {
+      ic[k] = c % nc[k];
+      c /= nc[k];
+    }
+    const PetscReal *xi = &P->x[i * d];
+    PetscInt         cnt = N->offset[i];
+    for (PetscInt o = 0; o < nnb; o++) {
+      PetscInt  jc = 0, oo = o, mult = 1;
+      PetscBool ok = PETSC_TRUE;
+      for (PetscInt k = 0; k < d; k++, oo /= 3) {
+        const PetscInt j = ic[k] + (oo % 3) - 1;
+        if (j < 0 || j >= nc[k]) ok = PETSC_FALSE;
+        jc += j * mult;
+        mult *= nc[k];
+      }
+      if (!ok) continue;
+      for (PetscInt q = N->cell_start[jc]; q < N->cell_start[jc + 1]; q++) {
+        const PetscInt   j  = N->cell_particles[q];
+        const PetscReal *xj = &P->x[j * d];
+        PetscReal        r2 = 0.0;
+        if (j == i) continue;
+        for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
+        if (r2 >= r2max) continue;
+        if (cnt >= N->capacity) {
+          N->capacity = PetscMax(2 * N->capacity, 1024);
+          PetscCall(PetscRealloc(N->capacity * sizeof(PetscInt), &N->idx));
+        }
+        N->idx[cnt++] = j;
+      }
+    }
+    N->offset[i + 1] = cnt;
+  }
+  PetscCall(PetscFree(cellof));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}

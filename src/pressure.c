@@ -1,0 +1,34 @@
+/* Pressure acceleration, PHYSICS.md "Pressure step": a_p,i = -sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij,
+   over fluid and wall neighbours, plus the body force; stored in P->acc for owned fluid particles. */
+#include <hbsph/hbsph.h>
+
+PetscErrorCode HbsphComputePressureAcceleration(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_PRESSURE, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0};
+    if (sim->terms.pressure) {
+      const PetscReal pi = P->p[i] / (P->rho[i] * P->rho[i]);
+      for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+        const PetscInt j = sim->N->idx[q];
+        PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0;
+        for (PetscInt k = 0; k < d; k++) {
+          rij[k] = P->x[i * d + k] - P->x[j * d + k];
+          r2 += rij[k] * rij[k];
+        }
+        const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2));
+        const PetscReal s = -P->mass[j] * (pi + P->p[j] / (P->rho[j] * P->rho[j])) * F;
+        for (PetscInt k = 0; k < d; k++) a[k] += s * rij[k];
+      }
+    }
+    if (sim->terms.body_force)
+      for (PetscInt k = 0; k < d; k++) a[k] += sim->body[k];
+    for (PetscInt k = 0; k < d; k++) P->acc[i * d + k] = a[k];
+  }
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_PRESSURE, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,62 @@
+/* Rheology registry and the per-particle shear rate and effective viscosity.
+   (grad u)_i = sum_j V_j (u_j - u_i) (x) grad_i W_ij over all neighbours (walls at rest, u = 0);
+   gd_i = sqrt(2 D:D); mu_i = mu_eff(gd_i). PHYSICS.md "Rheology". */
+#include <hbsph/hbsph.h>
+#include <hbsph/shear.h>
+
+PetscFunctionList HbsphRheologyList = NULL;
+
+PetscErrorCode HbsphRheologyRegisterAll(void)
+{
+  PetscFunctionBeginUser;
+  if (HbsphRheologyList) PetscFunctionReturn(0);
+  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "herschel_bulkley", HbsphRheologyHerschelBulkley));
+  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "bingham", HbsphRheologyBingham));
+  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "power_law", HbsphRheologyPowerLaw));
+  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "newtonian", HbsphRheologyNewtonian));
+  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "papanastasiou", HbsphRheologyPapanastasiou));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphRheologyFinalizePackage(void)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscFunctionListDestroy(&HbsphRheologyList));
+  PetscFunctionReturn(0);
+}
+
+/* Shear rate and viscosity of owned fluid particles from the velocity field u (owned + ghosts, halo
+   current); mu is then refreshed on the ghosts. If G is given, the velocity gradients are kept there
+   (dim*dim per owned fluid particle). */
+PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal *Gout)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal G[9] = {0}, dmu;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) {
+        rij[k] = P->x[i * d + k] - P->x[j * d + k];
+        r2 += rij[k] * rij[k];
+      }
+      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2)), Vj = P->mass[j] / P->rho[j];
+      if (F == 0.0) continue;
+      const PetscBool fluid = HbsphIsFluid(P, j);
+      for (PetscInt a = 0; a < d; a++) {
+        const PetscReal dua = ((fluid ? u[j * d + a] : 0.0) - u[i * d + a]) * Vj * F;
+        for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
+      }
+    }
+    P->gd[i] = HbsphShearRate(d, G);
+    sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
+    if (Gout) PetscCall(PetscArraycpy(&Gout[i * d * d], G, d * d));
+  }
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,209 @@
+/* The simulation object: options (each validated where it is read), set-up and the run summary. */
+#include <hbsph/hbsph.h>
+
+const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
+const char *const HbsphViscosityMeans[] = {"arithmetic", "harmonic", "HbsphViscosityMean", "HBSPH_VISC_MEAN_", NULL};
+
+PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(HbsphLogEventsRegister());
+  PetscCall(HbsphSceneRegisterAll());
+  PetscCall(HbsphRheologyRegisterAll());
+  PetscCall(PetscNew(sim));
+  (*sim)->comm = comm;
+  PetscCallMPI(MPI_Comm_rank(comm, &(*sim)->rank));
+  PetscCallMPI(MPI_Comm_size(comm, &(*sim)->size));
+  PetscFunctionReturn(0);
+}
+
+#define CHECK_POSITIVE(opt, v) PetscCheck((v) > 0.0, sim->comm, PETSC_ERR_USER_INPUT, opt " %g is out of range: allowed > 0", (double)(v))
+#define CHECK_NONNEG(opt, v)   PetscCheck((v) >= 0.0, sim->comm, PETSC_ERR_USER_INPUT, opt " %g is out of range: allowed >= 0", (double)(v))
+
+PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
+{
+  char                scene_name[64] = "poiseuille";
+  HbsphSceneCreateFn  scene_create;
+  PetscBool           set;
+  PetscReal           c0 = 0.0, m = 0.0, skin, eta;
+
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(sim->comm, NULL, "hbsph: SPH for Herschel-Bulkley fluids", "hbsph");
+  PetscCall(PetscOptionsFList("-scene", "Scene to run", "HbsphSceneRegister", HbsphSceneList, scene_name, scene_name, sizeof(scene_name), &set));
+  PetscCall(PetscFunctionListFind(HbsphSceneList, scene_name, &scene_create));
+  PetscCheck(scene_create, sim->comm, PETSC_ERR_USER_INPUT, "-scene %s is unknown: allowed poiseuille (see -help)", scene_name);
+  sim->dim = 2;
+  PetscCall(PetscOptionsInt("-dim", "Spatial dimension", "", sim->dim, &sim->dim, NULL));
+  PetscCheck(sim->dim == 2 || sim->dim == 3, sim->comm, PETSC_ERR_USER_INPUT, "-dim %" PetscInt_FMT " is out of range: allowed 2 or 3", sim->dim);
+
+  /* Fluid */
+  sim->eos.rho0 = 1.0;
+  PetscCall(PetscOptionsReal("-rho0", "Reference density (kg/m^d)", "", sim->eos.rho0, &sim->eos.rho0, NULL));
+  CHECK_POSITIVE("-rho0", sim->eos.rho0);
+  PetscCall(PetscOptionsReal("-c0", "Artificial speed of sound (m/s); default 10 times the scene's velocity scale", "", c0, &c0, &set));
+  PetscCheck(!set || c0 > 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-c0 %g is out of range: allowed > 0", (double)c0);
+  sim->eos.gamma = 7.0;
+  PetscCall(PetscOptionsReal("-eos_gamma", "Tait exponent", "", sim->eos.gamma, &sim->eos.gamma, NULL));
+  PetscCheck(sim->eos.gamma >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-eos_gamma %g is out of range: allowed >= 1", (double)sim->eos.gamma);
+  sim->eos.p_background = 0.0;
+  PetscCall(PetscOptionsReal("-p_background", "Background pressure (Pa)", "", sim->eos.p_background, &sim->eos.p_background, NULL));
+  CHECK_NONNEG("-p_background", sim->eos.p_background);
+
+  PetscCall(PetscStrncpy(sim->rheology_name, "herschel_bulkley", sizeof(sim->rheology_name)));
+  PetscCall(PetscOptionsFList("-rheology", "Rheology model", "", HbsphRheologyList, sim->rheology_name, sim->rheology_name, sizeof(sim->rheology_name), NULL));
+  PetscCall(PetscFunctionListFind(HbsphRheologyList, sim->rheology_name, &sim->mu_fn));
+  PetscCheck(sim->mu_fn, sim->comm, PETSC_ERR_USER_INPUT, "-rheology %s is unknown: allowed herschel_bulkley, bingham, power_law, newtonian, papanastasiou", sim->rheology_name);
+  sim->rheo.k = 0.5;
+  PetscCall(PetscOptionsReal("-hb_k", "Consistency k (Pa s^n); the viscosity of a Newtonian fluid", "", sim->rheo.k, &sim->rheo.k, NULL));
+  CHECK_POSITIVE("-hb_k", sim->rheo.k);
+  sim->rheo.n = 0.5;
+  PetscCall(PetscOptionsReal("-hb_n", "Flow index n", "", sim->rheo.n, &sim->rheo.n, NULL));
+  CHECK_POSITIVE("-hb_n", sim->rheo.n);
+  sim->rheo.tau0 = 0.5;
+  PetscCall(PetscOptionsReal("-hb_tau0", "Yield stress tau0 (Pa)", "", sim->rheo.tau0, &sim->rheo.tau0, NULL));
+  CHECK_NONNEG("-hb_tau0", sim->rheo.tau0);
+  sim->rheo.gamma0 = 1e-3;
+  PetscCall(PetscOptionsReal("-hb_gamma0", "Regularisation shear rate gd0 (1/s)", "", sim->rheo.gamma0, &sim->rheo.gamma0, NULL));
+  CHECK_POSITIVE("-hb_gamma0", sim->rheo.gamma0);
+  m = 1.0 / sim->rheo.gamma0;
+  PetscCall(PetscOptionsReal("-papanastasiou_m", "Papanastasiou exponent m (s); default 1/gd0", "", m, &m, NULL));
+  CHECK_POSITIVE("-papanastasiou_m", m);
+  sim->rheo.m = m;
+
+  /* Discretisation */
+  skin = 0.3;
+  PetscCall(PetscOptionsReal("-skin", "Verlet skin, in particle spacings: neighbour lists and halos are rebuilt when a particle has moved half of it", "", skin, &skin, NULL));
+  CHECK_NONNEG("-skin", skin);
+  sim->delta = 0.1;
+  PetscCall(PetscOptionsReal("-delta_sph", "delta-SPH diffusion coefficient delta (0 turns the term off)", "", sim->delta, &sim->delta, NULL));
+  CHECK_NONNEG("-delta_sph", sim->delta);
+  eta = 0.01;
+  PetscCall(PetscOptionsReal("-visc_eta", "eta/h in the viscous term's r^2 + eta^2", "", eta, &eta, NULL));
+  CHECK_POSITIVE("-visc_eta", eta);
+  sim->visc_mean = HBSPH_VISC_MEAN_ARITHMETIC;
+  PetscCall(PetscOptionsEnum("-visc_mean", "Pair mean of the effective viscosity", "", HbsphViscosityMeans, (PetscEnum)sim->visc_mean, (PetscEnum *)&sim->visc_mean, NULL));
+
+  /* Time stepping */
+  sim->scheme = HBSPH_VISCOUS_IMPLICIT;
+  PetscCall(PetscOptionsEnum("-viscous_scheme", "Viscous term: explicit or implicit (SNES)", "", HbsphViscousSchemes, (PetscEnum)sim->scheme, (PetscEnum *)&sim->scheme, NULL));
+  sim->theta = 1.0;
+  PetscCall(PetscOptionsReal("-visc_theta", "Implicit weight theta of the viscous step: 1/2 trapezoidal (the paper), 1 backward Euler", "", sim->theta, &sim->theta, NULL));
+  PetscCheck(sim->theta >= 0.5 && sim->theta <= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_theta %g is out of range: allowed [0.5, 1]", (double)sim->theta);
+  sim->t_final = 20.0;
+  PetscCall(PetscOptionsReal("-t_final", "Final time (s)", "", sim->t_final, &sim->t_final, NULL));
+  CHECK_POSITIVE("-t_final", sim->t_final);
+  sim->max_steps = PETSC_MAX_INT;
+  PetscCall(PetscOptionsInt("-max_steps", "Maximum number of time steps", "", sim->max_steps, &sim->max_steps, NULL));
+  PetscCheck(sim->max_steps >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-max_steps %" PetscInt_FMT " is out of range: allowed >= 0", sim->max_steps);
+  sim->cfl = 0.25;
+  PetscCall(PetscOptionsReal("-cfl", "Convective (acoustic) Courant number C_cfl in dt <= C_cfl h/(c0 + |u|max)", "", sim->cfl, &sim->cfl, NULL));
+  PetscCheck(sim->cfl > 0.0 && sim->cfl <= 2.0, sim->comm, PETSC_ERR_USER_INPUT, "-cfl %g is out of range: allowed (0, 2]", (double)sim->cfl);
+  sim->cforce = 0.25;
+  PetscCall(PetscOptionsReal("-cforce", "Force number C_f in dt <= C_f sqrt(h/|a|max)", "", sim->cforce, &sim->cforce, NULL));
+  CHECK_POSITIVE("-cforce", sim->cforce);
+  sim->cvisc = 0.125;
+  PetscCall(PetscOptionsReal("-cvisc", "Viscous number C_v in dt <= C_v rho h^2/mu_max (explicit viscosity only)", "", sim->cvisc, &sim->cvisc, NULL));
+  CHECK_POSITIVE("-cvisc", sim->cvisc);
+  sim->dt_fixed = 0.0;
+  PetscCall(PetscOptionsReal("-dt", "Fixed time step (s); 0 chooses it from the limits above every step", "", sim->dt_fixed, &sim->dt_fixed, NULL));
+  CHECK_NONNEG("-dt", sim->dt_fixed);
+  sim->dt_floor = 1e-12;
+  PetscCall(PetscOptionsReal("-dt_floor", "Stop as diverged when the time step falls below this (s)", "", sim->dt_floor, &sim->dt_floor, NULL));
+  CHECK_POSITIVE("-dt_floor", sim->dt_floor);
+  sim->max_retries = 3;
+  PetscCall(PetscOptionsInt("-visc_retries", "Retries of a step with half the time step when the viscous solve fails", "", sim->max_retries, &sim->max_retries, NULL));
+  PetscCheck(sim->max_retries >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_retries %" PetscInt_FMT " is out of range: allowed >= 0", sim->max_retries);
+  sim->steady_tol = 1e-5;
+  PetscCall(PetscOptionsReal("-steady_tol", "Stop when max|du|/(dt max|u|) falls below this (1/s); 0 turns it off", "", sim->steady_tol, &sim->steady_tol, NULL));
+  CHECK_NONNEG("-steady_tol", sim->steady_tol);
+
+  /* Output */
+  PetscCall(PetscStrncpy(sim->output_dir, "out", sizeof(sim->output_dir)));
+  PetscCall(PetscOptionsString("-output_dir", "Directory for summary.json, profile.csv and HDF5 snapshots", "", sim->output_dir, sim->output_dir, sizeof(sim->output_dir), NULL));
+  sim->output_interval = 0;
+  PetscCall(PetscOptionsInt("-output_interval", "Steps between HDF5 snapshots (0: initial and final only)", "", sim->output_interval, &sim->output_interval, NULL));
+  PetscCheck(sim->output_interval >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-output_interval %" PetscInt_FMT " is out of range: allowed >= 0", sim->output_interval);
+  sim->progress_interval = 0;
+  PetscCall(PetscOptionsInt("-progress_interval", "Steps between progress lines (0: about every 2 s of wall time)", "", sim->progress_interval, &sim->progress_interval, NULL));
+  PetscCheck(sim->progress_interval >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-progress_interval %" PetscInt_FMT " is out of range: allowed >= 0", sim->progress_interval);
+  PetscOptionsEnd();
+
+  /* The scene reads its own options and sets dx, geometry, body force and terms. */
+  PetscCall((*scene_create)(sim, &sim->scene));
+  sim->h      = 1.5 * sim->dx;
+  sim->skin   = skin * sim->dx;
+  sim->kernel = HbsphKernelCreate(sim->dim, sim->h);
+  sim->eta2   = (eta * sim->h) * (eta * sim->h);
+  sim->eos.c0 = c0 > 0.0 ? c0 : 10.0 * PetscMax(sim->scene.u_ref, 0.1);
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphSimSetUp(HbsphSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(HBSPH_STAGE_SETUP));
+  PetscCall(HbsphParticlesCreate(sim->dim, &sim->P));
+  PetscCall(HbsphDomainCreate(sim->comm, sim->dim, sim->scene.lo, sim->scene.hi, sim->scene.periodic, sim->kernel.support + sim->skin, &sim->D));
+  PetscCall(HbsphDomainSetFromOptions(sim->D));
+  PetscCall(HbsphNeighboursCreate(sim->kernel.support + sim->skin, &sim->N));
+  PetscCall(sim->scene.create_particles(sim));
+  PetscCall(HbsphDomainRebuild(sim->D, sim->P));
+  PetscCall(HbsphNeighboursBuild(sim->N, sim->P));
+  sim->lists_changed = PETSC_TRUE;
+  PetscCall(HbsphParticlesGlobalCounts(sim->P, sim->comm, &sim->n_fluid_global, &sim->n_total_global));
+  if (sim->scheme == HBSPH_VISCOUS_IMPLICIT && sim->terms.viscosity) PetscCall(HbsphViscousSolverCreate(sim, &sim->vs));
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphSimDestroy(HbsphSim *sim)
+{
+  PetscFunctionBeginUser;
+  if (!*sim) PetscFunctionReturn(0);
+  PetscCall(HbsphViscousSolverDestroy(&(*sim)->vs));
+  PetscCall(HbsphNeighboursDestroy(&(*sim)->N));
+  PetscCall(HbsphDomainDestroy(&(*sim)->D));
+  PetscCall(HbsphParticlesDestroy(&(*sim)->P));
+  PetscCall(PetscFree((*sim)->hist));
+  PetscCall(PetscFree(*sim));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
+{
+  const HbsphTerms *T = &sim->terms;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerASCIIPrintf(viewer, "hbsph: scene %s, %" PetscInt_FMT "D, %" PetscInt64_FMT " fluid + %" PetscInt64_FMT " wall particles, dx %g, h %g, c0 %g\n", sim->scene.name, sim->dim, sim->n_fluid_global, sim->n_total_global - sim->n_fluid_global, (double)sim->dx, (double)sim->h, (double)sim->eos.c0));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], (double)sim->theta));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Terms on: continuity %s, delta-SPH %s, pressure %s, body force %s, viscosity %s, walls %s, free surface %s\n", T->continuity ? "yes" : "no", T->delta_sph && sim->delta > 0 ? "yes" : "no", T->pressure ? "yes" : "no", T->body_force ? "yes" : "no", T->viscosity ? "yes" : "no", T->walls ? "yes" : "no", T->free_surface ? "yes" : "no"));
+  PetscCall(HbsphDomainView(sim->D, sim->P, viewer));
+  PetscFunctionReturn(0);
+}
+
+/* Unused options are an error (a misspelled option must not be silently ignored) unless
+   -allow_unused_options is given. Viewer options (-ksp_view, -snes_view, -mat_view, ...) are queried
+   only when the object is viewed, later in the run, so they are not judged here. */
+PetscErrorCode HbsphSimCheckOptionsUsed(HbsphSim sim)
+{
+  PetscInt  n, bad = 0;
+  char    **names, **values;
+  PetscBool allow = PETSC_FALSE;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetBool(NULL, NULL, "-allow_unused_options", &allow, NULL));
+  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+  for (PetscInt i = 0; i < n; i++) {
+    size_t    len;
+    PetscBool viewer = PETSC_FALSE;
+    PetscCall(PetscStrlen(names[i], &len));
+    if (len >= 4 && !strcmp(names[i] + len - 4, "view")) viewer = PETSC_TRUE;
+    if (strstr(names[i], "_view_") || strstr(names[i], "view_")) viewer = PETSC_TRUE;
+    if (viewer) continue;
+    PetscCall(PetscPrintf(sim->comm, "hbsph: option -%s%s%s was not used by this run%s\n", names[i], values[i] ? " " : "", values[i] ? values[i] : "", allow ? " (allowed by -allow_unused_options)" : ""));
+    bad++;
+  }
+  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+  PetscCheck(!bad || allow, sim->comm, PETSC_ERR_USER_INPUT, "%" PetscInt_FMT " option(s) not used (misspelled, or not applicable to this configuration): see above; -allow_unused_options accepts them", bad);
+  PetscFunctionReturn(0);
+}

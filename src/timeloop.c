@@ -1,0 +1,199 @@
+/* Time integration (a documented first-order splitting, PHYSICS.md "Pressure step" and "Viscous step"):
+     1. p^n = EOS(rho^n), wall pressure; D rho/Dt and a_p from (x^n, u^n, rho^n)
+     2. u*  = u^n + dt (a_p + b)
+     3. u^{n+1} from u* by the viscous step, explicit (u* + dt a_v(u*)) or implicit (SNES, theta rule)
+     4. x^{n+1} = x^n + dt u^{n+1},  rho^{n+1} = rho^n + dt D rho/Dt
+   The loop computes only the terms the scene asked for, and does not know which scene it runs. */
+#include <hbsph/hbsph.h>
+
+/* dt = min(C_cfl h/(c0 + |u|max), C_f sqrt(h/|a|max) [, C_v rho0 h^2 / mu_max if viscosity is explicit]) */
+PetscErrorCode HbsphSimComputeDt(HbsphSim sim)
+{
+  PetscReal dt;
+
+  PetscFunctionBeginUser;
+  if (sim->dt_fixed > 0.0) {
+    sim->dt = sim->dt_fixed;
+    PetscFunctionReturn(0);
+  }
+  dt = sim->cfl * sim->h / (sim->eos.c0 + sim->umax);
+  if (sim->amax > 0.0) dt = PetscMin(dt, sim->cforce * PetscSqrtReal(sim->h / sim->amax));
+  if (sim->terms.viscosity && sim->scheme == HBSPH_VISCOUS_EXPLICIT && sim->mumax > 0.0) dt = PetscMin(dt, sim->cvisc * sim->eos.rho0 * sim->h * sim->h / sim->mumax);
+  sim->dt = dt;
+  PetscFunctionReturn(0);
+}
+
+/* Rebuild decomposition, halo and lists when a particle may have moved half the skin; else refresh positions. */
+static PetscErrorCode UpdateNeighbourhood(HbsphSim sim, PetscBool force)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       dmax = 0.0, gmax;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal r2 = 0.0;
+    for (PetscInt k = 0; k < d; k++) r2 += (P->x[i * d + k] - P->xref[i * d + k]) * (P->x[i * d + k] - P->xref[i * d + k]);
+    dmax = PetscMax(dmax, r2);
+  }
+  PetscCall(MPIU_Allreduce(&dmax, &gmax, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+  if (force || 2.0 * PetscSqrtReal(gmax) >= sim->skin) {
+    PetscCall(HbsphDomainRebuild(sim->D, P));
+    PetscCall(HbsphNeighboursBuild(sim->N, P));
+    sim->lists_changed = PETSC_TRUE;
+  } else PetscCall(HbsphHaloUpdatePositions(sim->D, P));
+  PetscFunctionReturn(0);
+}
+
+/* Every value finite? (a cheap guard; a diverging run stops with a message, not garbage) */
+static PetscErrorCode CheckFinite(HbsphSim sim, PetscBool *ok)
+{
+  HbsphParticles *P = sim->P;
+  PetscInt        bad = 0, gbad;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < P->n_fluid * P->dim; i++) bad += !PetscIsNormalReal(P->u[i]) && P->u[i] != 0.0;
+  for (PetscInt i = 0; i < P->n_fluid; i++) bad += !(P->rho[i] > 0.0 && PetscIsNormalReal(P->rho[i]));
+  PetscCall(MPIU_Allreduce(&bad, &gbad, 1, MPIU_INT, MPI_SUM, sim->comm));
+  *ok = gbad ? PETSC_FALSE : PETSC_TRUE;
+  PetscFunctionReturn(0);
+}
+
+/* One step of size sim->dt from the state in P; *converged is false if the implicit solve failed, in
+   which case the state is left as it was (positions and densities change only after the solve). */
+static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
+{
+  HbsphParticles *P  = sim->P;
+  const PetscInt  d  = P->dim, nf = P->n_fluid;
+  const PetscReal dt = sim->dt;
+
+  PetscFunctionBeginUser;
+  *converged = PETSC_TRUE;
+  PetscCall(PetscArraycpy(P->uold, P->u, nf * d));
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->u, d));
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
+  if (sim->terms.pressure || sim->terms.walls) PetscCall(HbsphComputePressure(sim));
+  if (sim->terms.continuity) {
+    if (sim->terms.delta_sph) PetscCall(HbsphComputeDensityGradient(sim));
+    PetscCall(HbsphComputeContinuity(sim));
+  }
+  PetscCall(HbsphComputePressureAcceleration(sim));
+  for (PetscInt i = 0; i < nf * d; i++) P->u[i] += dt * P->acc[i];
+  if (sim->terms.viscosity) {
+    PetscCall(HbsphHaloUpdate(sim->D, P, P->u, d));
+    PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+    if (sim->scheme == HBSPH_VISCOUS_EXPLICIT) {
+      PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_EXPLICIT, 0, 0, 0, 0));
+      PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+      for (PetscInt i = 0; i < nf * d; i++) P->u[i] += dt * P->av[i];
+      PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_EXPLICIT, 0, 0, 0, 0));
+    } else {
+      PetscCall(HbsphViscousSolverSolve(sim->vs, converged));
+      if (!*converged) {
+        PetscCall(PetscArraycpy(P->u, P->uold, nf * d));
+        PetscFunctionReturn(0);
+      }
+    }
+  }
+  for (PetscInt i = 0; i < nf * d; i++) P->x[i] += dt * P->u[i];
+  if (sim->terms.continuity)
+    for (PetscInt i = 0; i < nf; i++) P->rho[i] += dt * P->drho[i];
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode StepDiagnostics(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       loc[4] = {0, 0, 0, 0}, glob[4];
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal u2 = 0, a2 = 0, du2 = 0;
+    for (PetscInt k = 0; k < d; k++) {
+      u2 += P->u[i * d + k] * P->u[i * d + k];
+      a2 += P->acc[i * d + k] * P->acc[i * d + k];
+      du2 += (P->u[i * d + k] - P->uold[i * d + k]) * (P->u[i * d + k] - P->uold[i * d + k]);
+    }
+    loc[0] = PetscMax(loc[0], u2);
+    loc[1] = PetscMax(loc[1], a2);
+    loc[2] = PetscMax(loc[2], P->mu[i]);
+    loc[3] = PetscMax(loc[3], du2);
+  }
+  PetscCall(MPIU_Allreduce(loc, glob, 4, MPIU_REAL, MPIU_MAX, sim->comm));
+  sim->umax  = PetscSqrtReal(glob[0]);
+  sim->amax  = PetscSqrtReal(glob[1]);
+  sim->mumax = glob[2];
+  sim->rate  = PetscSqrtReal(glob[3]) / (sim->dt * PetscMax(sim->umax, 1e-12));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphSimRun(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  PetscReal       dt_scale = 1.0;
+
+  PetscFunctionBeginUser;
+  if (sim->terms.delta_sph && sim->delta == 0.0) sim->terms.delta_sph = PETSC_FALSE;
+  PetscCall(PetscTime(&sim->wall_start));
+  sim->wall_last_progress = sim->wall_start;
+  /* Initial diagnostics: the viscosity of the initial state sets the first explicit viscous limit. */
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
+  if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
+  {
+    PetscReal mu = 0.0;
+    for (PetscInt i = 0; i < P->n_fluid; i++) mu = PetscMax(mu, P->mu[i]);
+    PetscCall(MPIU_Allreduce(&mu, &sim->mumax, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+  }
+  PetscCall(HbsphOutputSnapshot(sim));
+  PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
+
+  PetscCall(PetscLogStagePush(HBSPH_STAGE_TIMELOOP));
+  while (sim->t < sim->t_final * (1.0 - 1e-12) && sim->step < sim->max_steps) {
+    PetscBool converged = PETSC_FALSE, ok = PETSC_TRUE;
+    PetscInt  retries   = 0;
+
+    if (sim->step > 0) PetscCall(UpdateNeighbourhood(sim, PETSC_FALSE));
+    PetscCall(HbsphSimComputeDt(sim));
+    sim->dt = PetscMin(sim->dt * dt_scale, sim->t_final - sim->t);
+    for (;;) {
+      PetscCall(Step(sim, &converged));
+      if (converged) break;
+      if (retries >= sim->max_retries || sim->dt_fixed > 0.0) break;
+      retries++;
+      sim->dt *= 0.5;
+      PetscCall(PetscPrintf(sim->comm, "step %" PetscInt_FMT ": viscous solve failed; retry %" PetscInt_FMT " of %" PetscInt_FMT " with dt = %g\n", sim->step, retries, sim->max_retries, (double)sim->dt));
+    }
+    if (!converged) {
+      PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "viscous solve failed at step %" PetscInt_FMT ", t = %g, dt = %g after %" PetscInt_FMT " retries (the explicit viscous limit here is about %g)", sim->step, (double)sim->t, (double)sim->dt, retries, (double)(sim->cvisc * sim->eos.rho0 * sim->h * sim->h / PetscMax(sim->mumax, PETSC_SMALL))));
+      break;
+    }
+    dt_scale = retries ? dt_scale * PetscPowRealInt(0.5, retries) : PetscMin(1.0, 1.25 * dt_scale);
+    sim->t += sim->dt;
+    sim->step++;
+    PetscCall(StepDiagnostics(sim));
+    PetscCall(CheckFinite(sim, &ok));
+    if (!ok) {
+      PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "diverged: non-finite velocity or non-positive density at step %" PetscInt_FMT ", t = %g, dt = %g", sim->step, (double)sim->t, (double)sim->dt));
+      break;
+    }
+    if (sim->dt < sim->dt_floor) {
+      PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "diverged: time step %g fell below -dt_floor %g at step %" PetscInt_FMT ", t = %g", (double)sim->dt, (double)sim->dt_floor, sim->step, (double)sim->t));
+      break;
+    }
+    if (sim->output_interval > 0 && sim->step % sim->output_interval == 0) PetscCall(HbsphOutputSnapshot(sim));
+    PetscCall(HbsphReportProgress(sim, PETSC_FALSE));
+    if (sim->steady_tol > 0.0 && sim->step >= 10 && sim->rate < sim->steady_tol) {
+      sim->steady = PETSC_TRUE;
+      break;
+    }
+  }
+  PetscCall(PetscLogStagePop());
+  /* Fields of the final state for the reports (shear rate, viscosity, pressure). */
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
+  if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
+  PetscCall(HbsphOutputSnapshot(sim));
+  PetscFunctionReturn(0);
+}

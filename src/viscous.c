@@ -1,0 +1,28 @@
+/* Viscous acceleration, PHYSICS.md "Viscous step": a_v,i = sum_j mu_ij K_ij (u_j - u_i) with the pair
+   coefficient of viscous_pair.h. Walls are at rest and take the viscosity of the fluid particle they
+   interact with (mu_ij = mu_i), the fluid next to them, not their own one-sided shear rate. */
+#include <hbsph/hbsph.h>
+
+PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0};
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      PetscReal      r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) r2 += (P->x[i * d + k] - P->x[j * d + k]) * (P->x[i * d + k] - P->x[j * d + k]);
+      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2));
+      if (F == 0.0) continue;
+      const PetscBool fluid = HbsphIsFluid(P, j);
+      const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];
+      const PetscReal c     = muij * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
+      for (PetscInt k = 0; k < d; k++) a[k] += c * ((fluid ? u[j * d + k] : 0.0) - u[i * d + k]);
+    }
+    for (PetscInt k = 0; k < d; k++) av[i * d + k] = a[k];
+  }
+  PetscFunctionReturn(0);
+}

@@ -1,0 +1,284 @@
+/* The implicit viscous step as one SNES, PHYSICS.md "Viscous step". For the owned fluid velocities u,
+     F_i(u) = w_i [ u_i - b_i - theta dt a_v,i(u) ],   b = u* + (1 - theta) dt a_v(u*),   w_i = rho_i / rho0,
+   where mu_eff in a_v depends on u through the shear rate. The weight w_i makes the Picard matrix
+     A(u) = diag(w) - theta dt diag(w) L(mu(u)),   F(u) = A(u) u - diag(w) b,
+   exactly symmetric for equal masses (w_i K_ij = w_j K_ji), so CG with AMG applies; at rho = rho0 the
+   weight is 1 and nrichardson with damping 1 is the paper's fixed point u <- u* + dt [...].
+   Newton's method uses A as the Jacobian (Picard), as the preconditioner of the matrix-free Jacobian
+   (JFNK, -snes_mf_operator), or only its diagonal (a nonlinear Jacobi sweep). */
+#include <hbsph/hbsph.h>
+
+typedef enum { VISC_SOLVER_FIXEDPOINT, VISC_SOLVER_JACOBI, VISC_SOLVER_PICARD, VISC_SOLVER_NEWTON } ViscSolverPreset;
+static const char *const ViscSolverPresets[] = {"fixedpoint", "jacobi", "picard", "newton", "ViscSolverPreset", "VISC_SOLVER_", NULL};
+
+struct _n_HbsphViscousSolver {
+  HbsphSim         sim;
+  ViscSolverPreset preset;
+  SNES             snes;
+  Vec              U, B;
+  Mat              A;
+  PetscInt         rstart; /* first global block row owned here */
+};
+
+static PetscErrorCode LoadVelocity(HbsphViscousSolver vs, Vec U)
+{
+  HbsphSim           sim = vs->sim;
+  const PetscScalar *u;
+  PetscInt           n;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecGetLocalSize(U, &n));
+  PetscCall(VecGetArrayRead(U, &u));
+  PetscCall(PetscArraycpy(sim->P->u, u, n));
+  PetscCall(VecRestoreArrayRead(U, &u));
+  PetscCall(HbsphHaloUpdate(sim->D, sim->P, sim->P->u, sim->dim));
+  PetscCall(HbsphComputeShearRate(sim, sim->P->u, NULL));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode FormFunction(SNES snes, Vec U, Vec F, void *ctx)
+{
+  HbsphViscousSolver vs  = (HbsphViscousSolver)ctx;
+  HbsphSim           sim = vs->sim;
+  HbsphParticles    *P   = sim->P;
+  const PetscInt     d   = P->dim;
+  const PetscReal    tdt = sim->theta * sim->dt;
+  const PetscScalar *b;
+  PetscScalar       *f;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_RESIDUAL, 0, 0, 0, 0));
+  PetscCall(LoadVelocity(vs, U));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  PetscCall(VecGetArrayRead(vs->B, &b));
+  PetscCall(VecGetArray(F, &f));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    const PetscReal w = P->rho[i] / sim->eos.rho0;
+    for (PetscInt k = 0; k < d; k++) f[i * d + k] = w * (P->u[i * d + k] - b[i * d + k] - tdt * P->av[i * d + k]);
+  }
+  PetscCall(VecRestoreArray(F, &f));
+  PetscCall(VecRestoreArrayRead(vs->B, &b));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_RESIDUAL, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+/* The Picard matrix A(u) at the viscosity of u: row i, component c,
+     A_ii = w_i + theta dt sum_j mu_ij w_i K_ij (fluid and wall j),   A_ij = -theta dt mu_ij w_i K_ij (fluid j). */
+static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
+{
+  HbsphSim        sim = vs->sim;
+  HbsphParticles *P   = sim->P;
+  const PetscInt  d   = P->dim;
+  const PetscReal tdt = sim->theta * sim->dt;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
+  PetscCall(MatZeroEntries(A));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    const PetscReal w    = P->rho[i] / sim->eos.rho0;
+    PetscReal       diag = w;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      PetscReal      r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) r2 += (P->x[i * d + k] - P->x[j * d + k]) * (P->x[i * d + k] - P->x[j * d + k]);
+      const PetscReal F     = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2));
+      const PetscBool fluid = HbsphIsFluid(P, j);
+      const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];
+      const PetscReal c     = tdt * muij * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
+      diag += c;
+      if (fluid)
+        for (PetscInt k = 0; k < d; k++) {
+          const PetscInt    row = (vs->rstart + i) * d + k, col = P->row[j] * d + k;
+          const PetscScalar v   = -c;
+          PetscCall(MatSetValues(A, 1, &row, 1, &col, &v, ADD_VALUES));
+        }
+    }
+    for (PetscInt k = 0; k < d; k++) {
+      const PetscInt row = (vs->rstart + i) * d + k;
+      PetscCall(MatSetValues(A, 1, &row, 1, &row, &diag, ADD_VALUES));
+    }
+  }
+  PetscCall(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode FormJacobian(SNES snes, Vec U, Mat J, Mat Pmat, void *ctx)
+{
+  HbsphViscousSolver vs = (HbsphViscousSolver)ctx;
+
+  PetscFunctionBeginUser;
+  PetscCall(LoadVelocity(vs, U));
+  PetscCall(AssemblePicard(vs, Pmat));
+  if (J != Pmat) {
+    PetscCall(MatAssemblyBegin(J, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(J, MAT_FINAL_ASSEMBLY));
+  }
+  PetscFunctionReturn(0);
+}
+
+/* Vectors, the preallocated matrix and the SNES for the current particle layout and neighbour lists. */
+static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
+{
+  HbsphSim        sim = vs->sim;
+  HbsphParticles *P   = sim->P;
+  const PetscInt  d = P->dim, nf = P->n_fluid;
+  PetscInt        rend, *dnnz, *onnz;
+
+  PetscFunctionBeginUser;
+  PetscCall(SNESDestroy(&vs->snes));
+  PetscCall(MatDestroy(&vs->A));
+  PetscCall(VecDestroy(&vs->U));
+  PetscCall(VecDestroy(&vs->B));
+  PetscCallMPI(MPI_Scan(&nf, &rend, 1, MPIU_INT, MPI_SUM, sim->comm));
+  vs->rstart = rend - nf;
+  for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) P->row[i] = -1;
+  for (PetscInt i = 0; i < nf; i++) P->row[i] = vs->rstart + i;
+  PetscCall(HbsphHaloUpdateInt(sim->D, P, P->row));
+
+  PetscCall(VecCreateMPI(sim->comm, nf * d, PETSC_DETERMINE, &vs->U));
+  PetscCall(VecSetBlockSize(vs->U, d));
+  PetscCall(VecDuplicate(vs->U, &vs->B));
+
+  PetscCall(PetscCalloc2(nf * d, &dnnz, nf * d, &onnz));
+  for (PetscInt i = 0; i < nf; i++) {
+    PetscInt nd = 1, no = 0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt r = P->row[sim->N->idx[q]];
+      if (r < 0) continue;
+      if (r >= vs->rstart && r < rend) nd++;
+      else no++;
+    }
+    for (PetscInt k = 0; k < d; k++) {
+      dnnz[i * d + k] = PetscMin(nd, nf);
+      onnz[i * d + k] = no;
+    }
+  }
+  PetscCall(MatCreate(sim->comm, &vs->A));
+  PetscCall(MatSetSizes(vs->A, nf * d, nf * d, PETSC_DETERMINE, PETSC_DETERMINE));
+  PetscCall(MatSetBlockSize(vs->A, d));
+  PetscCall(MatSetType(vs->A, MATAIJ));
+  PetscCall(MatSeqAIJSetPreallocation(vs->A, 0, dnnz));
+  PetscCall(MatMPIAIJSetPreallocation(vs->A, 0, dnnz, 0, onnz));
+  PetscCall(MatSetOption(vs->A, MAT_SYMMETRIC, sim->visc_mean == HBSPH_VISC_MEAN_ARITHMETIC || sim->visc_mean == HBSPH_VISC_MEAN_HARMONIC ? PETSC_TRUE : PETSC_FALSE));
+  PetscCall(MatSetOption(vs->A, MAT_SYMMETRY_ETERNAL, PETSC_FALSE));
+  PetscCall(PetscFree2(dnnz, onnz));
+
+  /* The preset sets types in code; SNESSetFromOptions lets any -snes_/-ksp_/-pc_ option override them. */
+  PetscCall(SNESCreate(sim->comm, &vs->snes));
+  PetscCall(SNESSetFunction(vs->snes, NULL, FormFunction, vs));
+  PetscCall(SNESSetJacobian(vs->snes, vs->A, vs->A, FormJacobian, vs));
+  {
+    SNESLineSearch ls;
+    KSP            ksp;
+    PC             pc;
+    PetscCall(SNESGetLineSearch(vs->snes, &ls));
+    PetscCall(SNESGetKSP(vs->snes, &ksp));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-8, 1e-12, 100, 100000));
+    switch (vs->preset) {
+    case VISC_SOLVER_FIXEDPOINT:
+      PetscCall(SNESSetType(vs->snes, SNESNRICHARDSON));
+      PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+      PetscCall(SNESLineSearchSetDamping(ls, 1.0));
+      PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
+      break;
+    case VISC_SOLVER_JACOBI:
+      PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
+      PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+      PetscCall(KSPSetType(ksp, KSPPREONLY));
+      PetscCall(PCSetType(pc, PCJACOBI));
+      PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
+      break;
+    case VISC_SOLVER_PICARD:
+      PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
+      PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+      PetscCall(KSPSetType(ksp, KSPCG));
+      PetscCall(PCSetType(pc, PCGAMG));
+      break;
+    case VISC_SOLVER_NEWTON:
+      PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
+      PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
+      PetscCall(SNESSetUseMatrixFree(vs->snes, PETSC_TRUE, PETSC_FALSE));
+      PetscCall(KSPSetType(ksp, KSPGMRES));
+      PetscCall(PCSetType(pc, PCGAMG));
+      break;
+    }
+  }
+  PetscCall(SNESSetFromOptions(vs->snes));
+  sim->lists_changed = PETSC_FALSE;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(vs));
+  (*vs)->sim = sim;
+  PetscOptionsBegin(sim->comm, NULL, "Implicit viscous step", "hbsph");
+  (*vs)->preset = VISC_SOLVER_NEWTON;
+  PetscCall(PetscOptionsEnum("-visc_solver", "Preset of SNES/KSP/PC choices (any -snes_, -ksp_, -pc_ option overrides it)", "", ViscSolverPresets, (PetscEnum)(*vs)->preset, (PetscEnum *)&(*vs)->preset, NULL));
+  PetscOptionsEnd();
+  PetscCall(SetUpLayout(*vs)); /* so that -help lists the SNES options and bad solver options fail before the run */
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs)
+{
+  PetscFunctionBeginUser;
+  if (!*vs) PetscFunctionReturn(0);
+  PetscCall(SNESDestroy(&(*vs)->snes));
+  PetscCall(MatDestroy(&(*vs)->A));
+  PetscCall(VecDestroy(&(*vs)->U));
+  PetscCall(VecDestroy(&(*vs)->B));
+  PetscCall(PetscFree(*vs));
+  PetscFunctionReturn(0);
+}
+
+/* Solve for u^{n+1} from u* (in P->u, its shear rate and viscosity current); the result goes to P->u. */
+PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converged)
+{
+  HbsphSim            sim = vs->sim;
+  HbsphParticles     *P   = sim->P;
+  const PetscInt      d   = P->dim;
+  PetscScalar        *b, *u;
+  PetscInt            its, lits;
+  SNESConvergedReason reason;
+
+  PetscFunctionBeginUser;
+  if (sim->lists_changed || !vs->snes) PetscCall(SetUpLayout(vs));
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_SOLVE, 0, 0, 0, 0));
+  if (sim->theta < 1.0) PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  PetscCall(VecGetArray(vs->B, &b));
+  PetscCall(VecGetArray(vs->U, &u));
+  for (PetscInt i = 0; i < P->n_fluid * d; i++) {
+    b[i] = P->u[i] + (sim->theta < 1.0 ? (1.0 - sim->theta) * sim->dt * P->av[i] : 0.0);
+    u[i] = P->u[i];
+  }
+  PetscCall(VecRestoreArray(vs->U, &u));
+  PetscCall(VecRestoreArray(vs->B, &b));
+  PetscCall(SNESSolve(vs->snes, NULL, vs->U));
+  PetscCall(SNESGetConvergedReason(vs->snes, &reason));
+  PetscCall(SNESGetIterationNumber(vs->snes, &its));
+  PetscCall(SNESGetLinearSolveIterations(vs->snes, &lits));
+  sim->snes_its += its;
+  sim->ksp_its += lits;
+  sim->solves++;
+  *converged = reason > 0 ? PETSC_TRUE : PETSC_FALSE;
+  if (*converged) {
+    const PetscScalar *x;
+    PetscCall(VecGetArrayRead(vs->U, &x));
+    PetscCall(PetscArraycpy(P->u, x, P->n_fluid * d));
+    PetscCall(VecRestoreArrayRead(vs->U, &x));
+  } else PetscCall(PetscInfo(vs->snes, "Viscous SNES diverged: %s\n", SNESConvergedReasons[reason]));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_SOLVE, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverGetSNESType(HbsphViscousSolver vs, SNESType *type)
+{
+  PetscFunctionBeginUser;
+  PetscCall(SNESGetType(vs->snes, type));
+  PetscFunctionReturn(0);
+}
