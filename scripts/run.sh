@@ -7,4 +7,6 @@ cd "$here"
 bash scripts/setup.sh
 source scripts/mpi_env.sh
 ranks=${HBSPH_RANKS:-2}
-exec mpiexec $HBSPH_MPIEXEC_FLAGS -n "$ranks" build/hbsph -options_file inputs/poiseuille.opts "$@"
+out="out/poiseuille-$(date +%Y%m%d-%H%M%S)"
+echo "run.sh: results go to $out"
+exec mpiexec $HBSPH_MPIEXEC_FLAGS -n "$ranks" build/hbsph -options_file inputs/poiseuille.opts -output_dir "$out" "$@"

@@ -181,14 +181,22 @@ PetscErrorCode HbsphDomainPartition(HbsphDomain *D, HbsphParticles *P)
   PetscFunctionReturn(0);
 }
 
-/* (max owned) / (mean owned) over ranks, counted by the cells' owners. */
+/* (max owned) / (mean owned) over ranks, counted by the cells' owners: the load each rank holds once
+   every particle sits on the owner of its cell. Before a rebuild's migration P->n_owned is still the
+   previous distribution, so counting it would see particles that moved only one rebuild late. */
 PetscErrorCode HbsphDomainImbalance(HbsphDomain *D, HbsphParticles *P, PetscReal *imbalance)
 {
-  PetscInt64 n = P->n_owned, nmax, nsum;
+  PetscInt64 *load, nmax = 0, nsum = 0;
 
   PetscFunctionBeginUser;
-  PetscCallMPI(MPI_Allreduce(&n, &nmax, 1, MPIU_INT64, MPI_MAX, D->comm));
-  PetscCallMPI(MPI_Allreduce(&n, &nsum, 1, MPIU_INT64, MPI_SUM, D->comm));
+  PetscCall(PetscCalloc1(D->size, &load));
+  for (PetscInt i = 0; i < P->n_owned; i++) load[D->owner[HbsphDomainCellOf(D, &P->x[i * P->dim])]]++;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, load, (PetscMPIInt)D->size, MPIU_INT64, MPI_SUM, D->comm));
+  for (PetscMPIInt r = 0; r < D->size; r++) {
+    nmax = PetscMax(nmax, load[r]);
+    nsum += load[r];
+  }
+  PetscCall(PetscFree(load));
   *imbalance = nsum > 0 ? (PetscReal)nmax * D->size / (PetscReal)nsum : 1.0;
   PetscFunctionReturn(0);
 }

@@ -13,9 +13,9 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsHasHelp(NULL, &help_only));
   PetscCall(HbsphSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(HbsphSimSetFromOptions(sim));
-  if (!help_only) PetscCall(HbsphOutputPrepare(sim));
   PetscCall(HbsphSimSetUp(sim));
-  PetscCall(HbsphSimCheckOptionsUsed(sim));
+  PetscCall(HbsphSimCheckOptionsUsed(sim)); /* every option validated and used before anything is written */
+  if (!help_only) PetscCall(HbsphOutputPrepare(sim));
   if (help_only) {
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: -help given; set up only, nothing run.\n"));
   } else {

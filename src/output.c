@@ -6,7 +6,9 @@
      /density, /pressure, /shear_rate, /viscosity, /yielded, /kind, /gid   N
      attributes on "/": time (real), step (int), dim (int)
    Every file is written as name.tmp and renamed once complete, so a run killed mid-write never leaves a
-   truncated snapshot or index behind. */
+   truncated snapshot or index behind. The index gives 2D positions as XY and the velocity from velocity3,
+   since XDMF vectors have three components; it leaves out snapshots without particles, which VTK's XDMF
+   reader cannot load. */
 #include <hbsph/hbsph.h>
 #include <petscviewerhdf5.h>
 #include <errno.h>
@@ -103,6 +105,21 @@ PetscErrorCode HbsphOutputPrepare(HbsphSim sim)
   PetscCallMPI(MPI_Bcast(&err, 1, MPI_INT, 0, sim->comm));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_OUTPUT, 0, 0, 0, 0));
   PetscCheck(!err, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s cannot be written: %s", sim->output_dir, strerror(err));
+  {
+    /* An earlier run's results are never overwritten unless the user asks. */
+    const PetscBool overwrite = sim->output_overwrite;
+    PetscBool       exists    = PETSC_FALSE;
+    char            path[PETSC_MAX_PATH_LEN];
+    if (sim->rank == 0) {
+      const char *names[] = {"summary.json", "profile.csv", "snap_000000.h5"};
+      for (size_t k = 0; k < sizeof(names) / sizeof(names[0]) && !exists; k++) {
+        PetscCall(PetscSNPrintf(path, sizeof(path), "%s/%s", sim->output_dir, names[k]));
+        exists = (PetscBool)(access(path, F_OK) == 0);
+      }
+    }
+    PetscCallMPI(MPI_Bcast(&exists, 1, MPIU_BOOL, 0, sim->comm));
+    PetscCheck(!exists || overwrite, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s already holds the results of an earlier run: choose another -output_dir, or pass -output_overwrite to replace them", sim->output_dir);
+  }
   PetscCall(PetscInfo(NULL, "Snapshots go to %s\n", sim->output_dir));
   PetscFunctionReturn(0);
 }
@@ -130,7 +147,7 @@ static PetscErrorCode WriteSnapshotFile(HbsphSim sim, const char tmp[])
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(3 * n + 1, &work));
   PetscCall(PetscViewerHDF5Open(sim->comm, tmp, FILE_MODE_WRITE, &viewer));
-  /* pin the layout whatever -viewer_hdf5_* options say: no time dimension, N rather than N x 1, doubles */
+  /* pin the layout the index relies on: no time dimension, N rather than N x 1, doubles */
   PetscCall(PetscViewerHDF5SetDefaultTimestepping(viewer, PETSC_FALSE));
   PetscCall(PetscViewerHDF5SetBaseDimension2(viewer, PETSC_FALSE));
   PetscCall(PetscViewerHDF5SetSPOutput(viewer, PETSC_FALSE));

@@ -86,6 +86,8 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   /* Time stepping */
   sim->scheme = HBSPH_VISCOUS_IMPLICIT;
   PetscCall(PetscOptionsEnum("-viscous_scheme", "Viscous term: explicit or implicit (SNES)", "", HbsphViscousSchemes, (PetscEnum)sim->scheme, (PetscEnum *)&sim->scheme, NULL));
+  sim->visc_preset = HBSPH_VISC_SOLVER_NEWTON;
+  PetscCall(PetscOptionsEnum("-visc_solver", "Preset of SNES/KSP/PC choices of the implicit step (any -snes_, -ksp_, -pc_ option overrides it)", "", HbsphViscSolverPresets, (PetscEnum)sim->visc_preset, (PetscEnum *)&sim->visc_preset, NULL));
   sim->theta = 1.0;
   PetscCall(PetscOptionsReal("-visc_theta", "Implicit weight theta of the viscous step: 1/2 trapezoidal (the paper), 1 backward Euler", "", sim->theta, &sim->theta, NULL));
   PetscCheck(sim->theta >= 0.5 && sim->theta <= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_theta %g is out of range: allowed [0.5, 1]", (double)sim->theta);
@@ -113,13 +115,20 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->max_retries = 3;
   PetscCall(PetscOptionsInt("-visc_retries", "Retries of a step with half the time step when the viscous solve fails", "", sim->max_retries, &sim->max_retries, NULL));
   PetscCheck(sim->max_retries >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_retries %" PetscInt_FMT " is out of range: allowed >= 0", sim->max_retries);
-  sim->steady_tol = 1e-5;
-  PetscCall(PetscOptionsReal("-steady_tol", "Stop when max|du|/(dt max|u|) falls below this (1/s); 0 turns it off", "", sim->steady_tol, &sim->steady_tol, NULL));
+  sim->steady_tol = 1e-3;
+  PetscCall(PetscOptionsReal("-steady_tol", "Stop when the RMS velocity changes by less than this relative rate (1/s) over two windows; 0 turns it off", "", sim->steady_tol, &sim->steady_tol, NULL));
   CHECK_NONNEG("-steady_tol", sim->steady_tol);
+  sim->steady_interval = 200;
+  PetscCall(PetscOptionsInt("-steady_interval", "Steps in a window of the steady criterion", "", sim->steady_interval, &sim->steady_interval, NULL));
+  PetscCheck(sim->steady_interval >= 1, sim->comm, PETSC_ERR_USER_INPUT, "-steady_interval %" PetscInt_FMT " is out of range: allowed >= 1", sim->steady_interval);
 
   /* Output */
   PetscCall(PetscStrncpy(sim->output_dir, "out", sizeof(sim->output_dir)));
   PetscCall(PetscOptionsString("-output_dir", "Directory for summary.json, profile.csv and HDF5 snapshots", "", sim->output_dir, sim->output_dir, sizeof(sim->output_dir), NULL));
+  sim->output_overwrite = PETSC_FALSE;
+  PetscCall(PetscOptionsBool("-output_overwrite", "Replace the results of an earlier run in -output_dir", "", sim->output_overwrite, &sim->output_overwrite, NULL));
+  sim->allow_unused_options = PETSC_FALSE;
+  PetscCall(PetscOptionsBool("-allow_unused_options", "Accept options that this run does not use (otherwise an error)", "", sim->allow_unused_options, &sim->allow_unused_options, NULL));
   sim->output_interval = 0;
   PetscCall(PetscOptionsInt("-output_interval", "Steps between HDF5 snapshots (0: initial and final only)", "", sim->output_interval, &sim->output_interval, NULL));
   PetscCheck(sim->output_interval >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-output_interval %" PetscInt_FMT " is out of range: allowed >= 0", sim->output_interval);
@@ -188,10 +197,9 @@ PetscErrorCode HbsphSimCheckOptionsUsed(HbsphSim sim)
 {
   PetscInt  n, bad = 0;
   char    **names, **values;
-  PetscBool allow = PETSC_FALSE;
+  const PetscBool allow = sim->allow_unused_options;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscOptionsGetBool(NULL, NULL, "-allow_unused_options", &allow, NULL));
   PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
   for (PetscInt i = 0; i < n; i++) {
     size_t    len;

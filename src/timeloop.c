@@ -105,26 +105,52 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
   const PetscInt  d = P->dim;
-  PetscReal       loc[4] = {0, 0, 0, 0}, glob[4];
+  PetscReal       loc[3] = {0, 0, 0}, glob[3];
 
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal u2 = 0, a2 = 0, du2 = 0;
+    PetscReal u2 = 0, a2 = 0;
     for (PetscInt k = 0; k < d; k++) {
       u2 += P->u[i * d + k] * P->u[i * d + k];
       a2 += P->acc[i * d + k] * P->acc[i * d + k];
-      du2 += (P->u[i * d + k] - P->uold[i * d + k]) * (P->u[i * d + k] - P->uold[i * d + k]);
     }
     loc[0] = PetscMax(loc[0], u2);
     loc[1] = PetscMax(loc[1], a2);
     loc[2] = PetscMax(loc[2], P->mu[i]);
-    loc[3] = PetscMax(loc[3], du2);
   }
-  PetscCall(MPIU_Allreduce(loc, glob, 4, MPIU_REAL, MPIU_MAX, sim->comm));
+  PetscCall(MPIU_Allreduce(loc, glob, 3, MPIU_REAL, MPIU_MAX, sim->comm));
   sim->umax  = PetscSqrtReal(glob[0]);
   sim->amax  = PetscSqrtReal(glob[1]);
   sim->mumax = glob[2];
-  sim->rate  = PetscSqrtReal(glob[3]) / (sim->dt * PetscMax(sim->umax, 1e-12));
+  PetscFunctionReturn(0);
+}
+
+/* Steady state: every -steady_interval steps, the relative rate of change of the mass-weighted RMS
+   velocity, |E(t) - E(t - W)| / (E W). A per-step max|du|/dt would measure the acoustic jitter of the
+   particles (pressure noise as rows of particles slide past each other), not the approach to steady
+   flow; over a window of many acoustic periods it is the approach that remains. Two consecutive
+   windows must pass. */
+static PetscErrorCode CheckSteady(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  PetscReal       loc[2] = {0, 0}, glob[2], E;
+
+  PetscFunctionBeginUser;
+  if (sim->steady_tol <= 0.0 || sim->step % sim->steady_interval) PetscFunctionReturn(0);
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    loc[0] += P->mass[i] * HbsphDot(P->dim, &P->u[i * P->dim], &P->u[i * P->dim]);
+    loc[1] += P->mass[i];
+  }
+  PetscCall(MPIU_Allreduce(loc, glob, 2, MPIU_REAL, MPIU_SUM, sim->comm));
+  E = glob[1] > 0 ? PetscSqrtReal(glob[0] / glob[1]) : 0.0;
+  if (sim->t_steady_last > 0.0 || sim->step > 0) {
+    const PetscReal W = sim->t - sim->t_steady_last;
+    sim->rate         = W > 0 ? PetscAbsReal(E - sim->E_steady_last) / (PetscMax(E, PETSC_SMALL) * W) : PETSC_MAX_REAL;
+    sim->steady_hits  = (sim->rate < sim->steady_tol && sim->t_steady_last > 0.0) ? sim->steady_hits + 1 : 0;
+    if (sim->steady_hits >= 2) sim->steady = PETSC_TRUE;
+  }
+  sim->t_steady_last = sim->t;
+  sim->E_steady_last = E;
   PetscFunctionReturn(0);
 }
 
@@ -184,13 +210,13 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
     }
     if (sim->output_interval > 0 && sim->step % sim->output_interval == 0) PetscCall(HbsphOutputSnapshot(sim));
     PetscCall(HbsphReportProgress(sim, PETSC_FALSE));
-    if (sim->steady_tol > 0.0 && sim->step >= 10 && sim->rate < sim->steady_tol) {
-      sim->steady = PETSC_TRUE;
-      break;
-    }
+    PetscCall(CheckSteady(sim));
+    if (sim->steady) break;
   }
   PetscCall(PetscLogStagePop());
-  /* Fields of the final state for the reports (shear rate, viscosity, pressure). */
+  /* Fields of the final state for the reports (shear rate, viscosity), with the ghosts' positions and
+     velocities brought up to date (the loop refreshes positions at the start of the next step). */
+  PetscCall(HbsphHaloUpdatePositions(sim->D, P));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
   if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));

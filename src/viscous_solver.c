@@ -8,12 +8,10 @@
    (JFNK, -snes_mf_operator), or only its diagonal (a nonlinear Jacobi sweep). */
 #include <hbsph/hbsph.h>
 
-typedef enum { VISC_SOLVER_FIXEDPOINT, VISC_SOLVER_JACOBI, VISC_SOLVER_PICARD, VISC_SOLVER_NEWTON } ViscSolverPreset;
-static const char *const ViscSolverPresets[] = {"fixedpoint", "jacobi", "picard", "newton", "ViscSolverPreset", "VISC_SOLVER_", NULL};
+const char *const HbsphViscSolverPresets[] = {"fixedpoint", "jacobi", "picard", "newton", "HbsphViscSolverPreset", "HBSPH_VISC_SOLVER_", NULL};
 
 struct _n_HbsphViscousSolver {
   HbsphSim         sim;
-  ViscSolverPreset preset;
   SNES             snes;
   Vec              U, B;
   Mat              A;
@@ -176,33 +174,37 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     PetscCall(SNESGetLineSearch(vs->snes, &ls));
     PetscCall(SNESGetKSP(vs->snes, &ksp));
     PetscCall(KSPGetPC(ksp, &pc));
-    PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-8, 1e-12, 100, 100000));
-    switch (vs->preset) {
-    case VISC_SOLVER_FIXEDPOINT:
+    /* rtol 1e-5: at -ny 21 the error at t = 0.3 equals that of rtol 1e-8 to five digits, in half the time */
+    PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-5, 1e-12, 100, 100000));
+    switch (sim->visc_preset) {
+    case HBSPH_VISC_SOLVER_FIXEDPOINT:
       PetscCall(SNESSetType(vs->snes, SNESNRICHARDSON));
       PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
       PetscCall(SNESLineSearchSetDamping(ls, 1.0));
       PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
       break;
-    case VISC_SOLVER_JACOBI:
+    case HBSPH_VISC_SOLVER_JACOBI:
       PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
       PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
       PetscCall(KSPSetType(ksp, KSPPREONLY));
       PetscCall(PCSetType(pc, PCJACOBI));
       PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
       break;
-    case VISC_SOLVER_PICARD:
+    case HBSPH_VISC_SOLVER_PICARD:
       PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
       PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
       PetscCall(KSPSetType(ksp, KSPCG));
       PetscCall(PCSetType(pc, PCGAMG));
       break;
-    case VISC_SOLVER_NEWTON:
+    case HBSPH_VISC_SOLVER_NEWTON:
       PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
       PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
       PetscCall(SNESSetUseMatrixFree(vs->snes, PETSC_TRUE, PETSC_FALSE));
       PetscCall(KSPSetType(ksp, KSPGMRES));
       PetscCall(PCSetType(pc, PCGAMG));
+      /* GAMG's fine-level smoother on the Picard matrix, not the matrix-free operator: with Amat every
+         smoothing sweep costs residual evaluations (measured: 105 instead of 33 per step at -ny 21). */
+      PetscCall(PCSetUseAmat(pc, PETSC_FALSE));
       break;
     }
   }
@@ -216,10 +218,6 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   PetscFunctionBeginUser;
   PetscCall(PetscNew(vs));
   (*vs)->sim = sim;
-  PetscOptionsBegin(sim->comm, NULL, "Implicit viscous step", "hbsph");
-  (*vs)->preset = VISC_SOLVER_NEWTON;
-  PetscCall(PetscOptionsEnum("-visc_solver", "Preset of SNES/KSP/PC choices (any -snes_, -ksp_, -pc_ option overrides it)", "", ViscSolverPresets, (PetscEnum)(*vs)->preset, (PetscEnum *)&(*vs)->preset, NULL));
-  PetscOptionsEnd();
   PetscCall(SetUpLayout(*vs)); /* so that -help lists the SNES options and bad solver options fail before the run */
   PetscFunctionReturn(0);
 }

@@ -13,6 +13,8 @@
 typedef struct _n_HbsphSim *HbsphSim;
 
 typedef enum { HBSPH_VISCOUS_EXPLICIT, HBSPH_VISCOUS_IMPLICIT } HbsphViscousScheme;
+typedef enum { HBSPH_VISC_SOLVER_FIXEDPOINT, HBSPH_VISC_SOLVER_JACOBI, HBSPH_VISC_SOLVER_PICARD, HBSPH_VISC_SOLVER_NEWTON } HbsphViscSolverPreset;
+extern const char *const HbsphViscSolverPresets[];
 extern const char *const HbsphViscousSchemes[];
 extern const char *const HbsphViscosityMeans[];
 
@@ -65,11 +67,14 @@ struct _n_HbsphSim {
   HbsphScene          scene;
 
   /* time stepping */
-  HbsphViscousScheme scheme;
+  HbsphViscousScheme    scheme;
+  HbsphViscSolverPreset visc_preset;
   PetscReal          theta;
   PetscReal          t, t_final, dt, dt_fixed, cfl, cforce, cvisc, dt_floor, steady_tol;
   PetscInt           step, max_steps, max_retries;
-  PetscReal          umax, amax, mumax, rate; /* diagnostics of the last step */
+  PetscReal          umax, amax, mumax, rate; /* diagnostics of the last step; rate: steady criterion */
+  PetscInt           steady_interval, steady_hits;
+  PetscReal          t_steady_last, E_steady_last;
   PetscBool          steady;
 
   /* parallel particles */
@@ -82,6 +87,7 @@ struct _n_HbsphSim {
   /* output and reports */
   char           output_dir[PETSC_MAX_PATH_LEN];
   PetscInt       output_interval, progress_interval, snapshots_written;
+  PetscBool      output_overwrite, allow_unused_options;
   PetscLogDouble wall_start, wall_last_progress;
   PetscInt64     snes_its, ksp_its, solves, n_fluid_global, n_total_global;
   PetscReal      err_l2, err_linf;

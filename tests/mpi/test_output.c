@@ -41,7 +41,7 @@ static void Expected(PetscInt64 g, int s, PetscReal x[2], PetscReal u[2], PetscR
   u[1] = 2.0 * g - s;
   *rho = 1000.0 + g + s;
   *p   = 10.0 * g;
-  *gd  = 0.1 * (g % 100);
+  *gd  = 0.25 * (g % 100 + 1); /* on every rank: fluid at, below and above GAMMA0, walls above it */
   *mu  = 1.0 / (1.0 + g);
 }
 
@@ -276,11 +276,11 @@ int main(int argc, char **argv)
 
   /* unwritable paths fail on every rank with PETSC_ERR_USER_INPUT */
   {
-    const char *bad[2] = {"/proc/hbsph_nope", NULL};
+    const char *bad[3] = {"/proc/hbsph_nope", "/proc", NULL}; /* cannot be created; exists but refuses files */
     char        under_file[PETSC_MAX_PATH_LEN];
     PetscCall(PetscSNPrintf(under_file, sizeof(under_file), "%s/out/run1/snap_000000.h5/sub", base));
-    bad[1] = under_file;
-    for (int b = 0; b < 2; b++) {
+    bad[2] = under_file; /* a component is a regular file */
+    for (int b = 0; b < 3; b++) {
       PetscCall(PetscStrncpy(sim->output_dir, bad[b], sizeof(sim->output_dir)));
       PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
       ierr = HbsphOutputPrepare(sim);

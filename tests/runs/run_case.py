@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Run hbsph once and check what it reports: a whole-run test for ctest.
+
+  run_case.py --hbsph BIN --mpiexec MPIEXEC --ranks N --out DIR [checks] -- [hbsph options]
+
+Checks (each may repeat):
+  --max KEY=VALUE      summary.json[KEY] <= VALUE
+  --min KEY=VALUE      summary.json[KEY] >= VALUE
+  --equal KEY=VALUE    summary.json[KEY] == VALUE (compared as JSON text: true, "ok", 42)
+  --fail REGEX         refused input: the run must exit non-zero, print REGEX, and leave --out as it was
+  --diverge REGEX      a run that starts and then fails: non-zero exit, REGEX printed, and a
+                       summary.json with status "failed" (the last good state is written)
+  --same-profile DIR TOL   profile.csv equals DIR/profile.csv row by row within TOL (max abs
+                       difference over all columns relative to the column's max magnitude)
+The output directory is removed first: the test owns it.
+"""
+import argparse, csv, json, os, re, shutil, subprocess, sys
+
+
+def read_profile(path):
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return rows[0], [[float(v) for v in r] for r in rows[1:]]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hbsph", required=True)
+    ap.add_argument("--mpiexec", required=True)
+    ap.add_argument("--mpiflags", default="--allow-run-as-root --oversubscribe")
+    ap.add_argument("--ranks", type=int, default=2)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--keep-out", action="store_true", help="do not remove --out first (for runs into existing results)")
+    ap.add_argument("--max", action="append", default=[])
+    ap.add_argument("--min", action="append", default=[])
+    ap.add_argument("--equal", action="append", default=[])
+    ap.add_argument("--fail")
+    ap.add_argument("--diverge")
+    ap.add_argument("--same-profile", nargs=2, metavar=("DIR", "TOL"))
+    ap.add_argument("args", nargs=argparse.REMAINDER)
+    a = ap.parse_args()
+    args = a.args[1:] if a.args[:1] == ["--"] else a.args
+
+    if not a.keep_out:
+        shutil.rmtree(a.out, ignore_errors=True)
+    before = set(os.listdir(a.out)) if os.path.isdir(a.out) else None
+    # -output_dir last: it overrides any options file given in args
+    cmd = [a.mpiexec] + a.mpiflags.split() + ["-n", str(a.ranks), a.hbsph] + args + ["-output_dir", a.out]
+    print("run:", " ".join(cmd), flush=True)
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out = p.stdout
+    print(out[-6000:])
+    failures = []
+    if a.fail:
+        if p.returncode == 0:
+            failures.append("expected a non-zero exit, got 0")
+        if not re.search(a.fail, out):
+            failures.append(f"expected the output to match {a.fail!r}")
+        after = set(os.listdir(a.out)) if os.path.isdir(a.out) else None
+        if after != before:
+            failures.append(f"the refused run changed {a.out}: before {before}, after {after}")
+    elif a.diverge:
+        if p.returncode == 0:
+            failures.append("expected a non-zero exit, got 0")
+        if not re.search(a.diverge, out):
+            failures.append(f"expected the output to match {a.diverge!r}")
+        try:
+            with open(os.path.join(a.out, "summary.json")) as f:
+                s = json.load(f)
+            if s.get("status") != "failed":
+                failures.append(f"summary.json status is {s.get('status')!r}, expected 'failed'")
+        except OSError as e:
+            failures.append(f"no summary.json of the last good state: {e}")
+    else:
+        if p.returncode != 0:
+            failures.append(f"hbsph exited with {p.returncode}")
+        else:
+            with open(os.path.join(a.out, "summary.json")) as f:
+                s = json.load(f)
+            for spec, op, name in [(x, lambda v, t: v is not None and v <= t, "<=") for x in a.max] + \
+                                  [(x, lambda v, t: v is not None and v >= t, ">=") for x in a.min]:
+                key, val = spec.split("=")
+                ok = op(s.get(key), float(val))
+                print(f"check {key} = {s.get(key)} {name} {val}: {'ok' if ok else 'FAILED'}")
+                if not ok:
+                    failures.append(f"{key} = {s.get(key)} not {name} {val}")
+            for spec in a.equal:
+                key, val = spec.split("=", 1)
+                ok = json.dumps(s.get(key)) == val
+                print(f"check {key} = {json.dumps(s.get(key))} == {val}: {'ok' if ok else 'FAILED'}")
+                if not ok:
+                    failures.append(f"{key} = {s.get(key)} not == {val}")
+            if a.same_profile:
+                ref_dir, tol = a.same_profile[0], float(a.same_profile[1])
+                h1, r1 = read_profile(os.path.join(a.out, "profile.csv"))
+                h2, r2 = read_profile(os.path.join(ref_dir, "profile.csv"))
+                if h1 != h2 or len(r1) != len(r2):
+                    failures.append(f"profiles differ in shape: {len(r1)} vs {len(r2)} rows")
+                else:
+                    worst = 0.0
+                    for c in range(len(h1)):
+                        scale = max(max(abs(r[c]) for r in r2), 1e-300)
+                        d = max(abs(x[c] - y[c]) for x, y in zip(r1, r2)) / scale
+                        worst = max(worst, d)
+                        if d > tol:
+                            failures.append(f"column {h1[c]} differs by {d:.3e} (relative to its max) > {tol}")
+                    print(f"check profile against {ref_dir}: worst relative difference {worst:.3e} (tol {tol})")
+    if failures:
+        print("FAILED:\n  " + "\n  ".join(failures))
+        return 1
+    print("passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

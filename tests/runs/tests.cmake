@@ -1,0 +1,69 @@
+# Whole runs of hbsph checked against the exact profile, a 1-rank run, or the expected refusal.
+# Tolerances: the lattice reference of PHYSICS.md ("What a correct implementation reaches") is what these
+# operators give at steady state on this layout; each bound is that reference plus a stated margin.
+find_program(PYTHON3 python3 REQUIRED)
+string(REPLACE ";" " " HBSPH_MPIFLAGS "${MPIEXEC_PREFLAGS}")
+set(HBSPH_RUN ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/run_case.py --hbsph $<TARGET_FILE:hbsph> --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}")
+set(HBSPH_RUN_OUT ${CMAKE_CURRENT_BINARY_DIR}/run-out)
+set(HBSPH_RUN_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader,tcp;OMPI_MCA_btl_vader_single_copy_mechanism=none")
+
+# hbsph_run_test(name ranks CHECKS ... ARGS ...)
+function(hbsph_run_test name ranks)
+  cmake_parse_arguments(T "" "" "CHECKS;ARGS;FIXTURES_SETUP;FIXTURES_REQUIRED" ${ARGN})
+  add_test(NAME ${name} COMMAND ${HBSPH_RUN} --ranks ${ranks} --out ${HBSPH_RUN_OUT}/${name} ${T_CHECKS} -- ${T_ARGS})
+  set_tests_properties(${name} PROPERTIES LABELS run TIMEOUT 900 PROCESSORS ${ranks} ENVIRONMENT "${HBSPH_RUN_ENV}")
+  if(T_FIXTURES_SETUP)
+    set_tests_properties(${name} PROPERTIES FIXTURES_SETUP ${T_FIXTURES_SETUP})
+  endif()
+  if(T_FIXTURES_REQUIRED)
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED ${T_FIXTURES_REQUIRED})
+  endif()
+endfunction()
+
+set(BENCH -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -progress_interval 0)
+
+# Newtonian channel, explicit viscosity, 2 ranks: lattice reference 0.027 at 21 rows (measured 0.0197).
+hbsph_run_test(run_newtonian_explicit_ny21 2 CHECKS --max err_l2_rel=0.03 --max err_linf_rel=0.03
+  ARGS ${BENCH} -ny 21 -rheology newtonian -viscous_scheme explicit -t_final 1.5)
+
+# The HB benchmark at 11 rows to steady state, implicit, under each converging preset: lattice reference
+# 0.43 (measured 0.464 with newton): bound 0.5, i.e. the reference + 16%.
+foreach(s newton picard)
+  hbsph_run_test(run_hb_${s}_ny11 2 CHECKS --max err_l2_rel=0.5 --equal steady=true --equal status=\"ok\"
+    ARGS ${BENCH} -ny 11 -visc_solver ${s})
+endforeach()
+
+# The paper's literal fixed point at the convective time step: it must fail and say so (PHYSICS.md: it
+# contracts only below the explicit viscous limit), leaving the last good state written.
+hbsph_run_test(run_hb_fixedpoint_fails 2 CHECKS "--diverge=viscous solve failed.*explicit viscous limit"
+  ARGS ${BENCH} -ny 11 -visc_solver fixedpoint -visc_retries 2 -t_final 0.1)
+
+# 1 and 2 ranks give the same profile to round-off (different summation order; 1e-9 of the column max).
+# The nonlinear and linear solves are converged tightly here, so that what remains is the summation order.
+set(TIGHT -snes_rtol 1e-12 -ksp_rtol 1e-13 -snes_stol 0)
+hbsph_run_test(run_ranks1_ny11 1 ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT} FIXTURES_SETUP ranks1)
+hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
+  ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT} FIXTURES_REQUIRED ranks1)
+
+# Bad input: refused before any work, naming the option and the allowed range, nothing written.
+hbsph_run_test(bad_ny 2 CHECKS "--fail=-ny 3 is too small: allowed >= 5" ARGS ${BENCH} -ny 3)
+hbsph_run_test(bad_hb_k 2 CHECKS "--fail=-hb_k -1\\.? is out of range: allowed > 0" ARGS ${BENCH} -hb_k -1)
+hbsph_run_test(bad_hb_n 2 CHECKS "--fail=-hb_n 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -hb_n 0)
+hbsph_run_test(bad_tau0 2 CHECKS "--fail=-hb_tau0 -0.5\\.? is out of range: allowed >= 0" ARGS ${BENCH} -hb_tau0 -0.5)
+hbsph_run_test(bad_gamma0 2 CHECKS "--fail=-hb_gamma0 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -hb_gamma0 0)
+hbsph_run_test(bad_rho0 2 CHECKS "--fail=-rho0 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -rho0 0)
+hbsph_run_test(bad_c0 2 CHECKS "--fail=-c0 -1\\.? is out of range: allowed > 0" ARGS ${BENCH} -c0 -1)
+hbsph_run_test(bad_height 2 CHECKS "--fail=-height 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -height 0)
+hbsph_run_test(bad_t_final 2 CHECKS "--fail=-t_final -1\\.? is out of range: allowed > 0" ARGS ${BENCH} -t_final -1)
+hbsph_run_test(bad_theta 2 CHECKS "--fail=-visc_theta 0.2 is out of range: allowed \\[0.5, 1\\]" ARGS ${BENCH} -visc_theta 0.2)
+hbsph_run_test(bad_scene 2 CHECKS "--fail=-scene nope is unknown" ARGS ${BENCH} -scene nope)
+hbsph_run_test(bad_rheology 2 CHECKS "--fail=-rheology nope is unknown" ARGS ${BENCH} -rheology nope)
+hbsph_run_test(bad_solver 2 CHECKS "--fail=visc_solver" ARGS ${BENCH} -visc_solver nope)
+hbsph_run_test(bad_misspelled 2 CHECKS "--fail=option -hb_kk 3 was not used" ARGS ${BENCH} -hb_kk 3)
+hbsph_run_test(bad_options_file 2 CHECKS "--fail=[Uu]nable to open.*no_such.opts" ARGS -options_file ${CMAKE_CURRENT_BINARY_DIR}/no_such.opts)
+add_test(NAME bad_output_dir COMMAND ${HBSPH_RUN} --ranks 2 --out /proc/hbsph_nope "--fail=-output_dir /proc/hbsph_nope cannot be written" -- ${BENCH})
+set_tests_properties(bad_output_dir PROPERTIES LABELS run TIMEOUT 120 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
+# An earlier run's results are not overwritten.
+add_test(NAME bad_output_exists COMMAND ${HBSPH_RUN} --ranks 2 --keep-out --out ${HBSPH_RUN_OUT}/run_ranks1_ny11
+  "--fail=already holds the results of an earlier run" -- ${BENCH} -ny 11 -max_steps 5)
+set_tests_properties(bad_output_exists PROPERTIES LABELS run TIMEOUT 120 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}" FIXTURES_REQUIRED ranks1)
