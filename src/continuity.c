@@ -52,7 +52,7 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
         rji[k] = P->x[j * d + k] - P->x[i * d + k];
         r2 += rji[k] * rji[k];
       }
-      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2)), Vj = P->mass[j] / P->rho[j];
+      const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
       /* grad_i W_ij = F r_ij = -F r_ji */
       for (PetscInt a = 0; a < d; a++) {
         const PetscReal gw = -F * rji[a] * Vj;
@@ -91,7 +91,7 @@ PetscErrorCode HbsphComputeContinuity(HbsphSim sim)
         rij[k] = P->x[i * d + k] - P->x[j * d + k];
         r2 += rij[k] * rij[k];
       }
-      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2)), Vj = P->mass[j] / P->rho[j];
+      const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
       for (PetscInt k = 0; k < d; k++) du += (P->u[j * d + k] - P->u[i * d + k]) * F * rij[k];
       div += du * Vj;
       if (sim->terms.delta_sph && HbsphIsFluid(P, j)) {

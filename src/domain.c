@@ -236,7 +236,7 @@ PetscErrorCode HbsphDomainMigrate(HbsphDomain *D, HbsphParticles *P)
   for (PetscInt i = 0; i < P->n_owned; i++) {
     if (dest[i] == D->rank) {
       if (nkeep != i) { /* compact kept particles in place */
-        PetscReal tmp[2 * HBSPH_MAX_DIM + 4];
+        PetscReal tmp[HBSPH_PARTICLE_MAX_RECORD];
         PetscCall(HbsphParticlesPack(P, i, tmp));
         PetscCall(HbsphParticlesUnpack(P, nkeep, tmp));
       }

@@ -16,6 +16,7 @@ PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N)
   if (!*N) PetscFunctionReturn(0);
   PetscCall(PetscFree((*N)->offset));
   PetscCall(PetscFree((*N)->idx));
+  PetscCall(PetscFree((*N)->F));
   PetscCall(PetscFree((*N)->cell_start));
   PetscCall(PetscFree((*N)->cell_particles));
   PetscCall(PetscFree(*N));
@@ -117,6 +118,33 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
     N->offset[i + 1] = cnt;
   }
   PetscCall(PetscFree(cellof));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+/* F(r_ij) for every pair at the current positions: positions change once per step, while the pair loops
+   (density gradient, continuity, pressure, shear rate, viscous term, every residual of the implicit
+   solve) run many times, so the square root and the kernel polynomial are evaluated once per step. */
+PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel)
+{
+  const PetscInt d = P->dim, npairs = N->offset[N->n];
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
+  if (npairs > N->capF) {
+    PetscCall(PetscFree(N->F));
+    N->capF = PetscMax(npairs, N->capacity);
+    PetscCall(PetscMalloc1(N->capF, &N->F));
+  }
+  for (PetscInt i = 0; i < N->n; i++) {
+    const PetscReal *xi = &P->x[i * d];
+    for (PetscInt q = N->offset[i]; q < N->offset[i + 1]; q++) {
+      const PetscReal *xj = &P->x[N->idx[q] * d];
+      PetscReal        r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
+      N->F[q] = HbsphKernelF(kernel, PetscSqrtReal(r2));
+    }
+  }
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

@@ -18,6 +18,7 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(mass, 1, PETSC_TRUE);
   F(gid, 1, PETSC_TRUE);
   F(kind, 1, PETSC_TRUE);
+  F(du, d, PETSC_TRUE);
   F(p, 1, PETSC_FALSE);
   F(gd, 1, PETSC_FALSE);
   F(mu, 1, PETSC_FALSE);
@@ -88,11 +89,11 @@ PetscErrorCode HbsphParticlesReserve(HbsphParticles *P, PetscInt capacity)
 PetscErrorCode HbsphParticlesRecordSize(const HbsphParticles *P, PetscInt *record)
 {
   PetscFunctionBeginUser;
-  *record = 2 * P->dim + 4;
+  *record = 3 * P->dim + 4;
   PetscFunctionReturn(0);
 }
 
-/* A particle's migrating fields as one record of reals: x, u, rho, mass, gid, kind. */
+/* A particle's migrating fields as one record of reals: x, u, rho, mass, gid, kind, du. */
 PetscErrorCode HbsphParticlesPack(const HbsphParticles *P, PetscInt i, PetscReal *rec)
 {
   const PetscInt d = P->dim;
@@ -104,6 +105,7 @@ PetscErrorCode HbsphParticlesPack(const HbsphParticles *P, PetscInt i, PetscReal
   rec[2 * d + 1] = P->mass[i];
   rec[2 * d + 2] = P->gid[i];
   rec[2 * d + 3] = P->kind[i];
+  for (PetscInt k = 0; k < d; k++) rec[2 * d + 4 + k] = P->du[i * d + k];
   PetscFunctionReturn(0);
 }
 
@@ -118,6 +120,7 @@ PetscErrorCode HbsphParticlesUnpack(HbsphParticles *P, PetscInt i, const PetscRe
   P->mass[i] = rec[2 * d + 1];
   P->gid[i]  = rec[2 * d + 2];
   P->kind[i] = rec[2 * d + 3];
+  for (PetscInt k = 0; k < d; k++) P->du[i * d + k] = rec[2 * d + 4 + k];
   PetscFunctionReturn(0);
 }
 
@@ -131,7 +134,8 @@ PetscErrorCode HbsphParticlesAppend(HbsphParticles *P, const PetscReal *x, const
   PetscCall(HbsphParticlesReserve(P, i + 1));
   for (PetscInt k = 0; k < d; k++) {
     P->x[i * d + k] = x[k];
-    P->u[i * d + k] = u ? u[k] : 0.0;
+    P->u[i * d + k]  = u ? u[k] : 0.0;
+    P->du[i * d + k] = 0.0;
   }
   P->rho[i]  = rho;
   P->mass[i] = mass;

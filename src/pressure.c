@@ -20,7 +20,7 @@ PetscErrorCode HbsphComputePressureAcceleration(HbsphSim sim)
           rij[k] = P->x[i * d + k] - P->x[j * d + k];
           r2 += rij[k] * rij[k];
         }
-        const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2));
+        const PetscReal F = sim->N->F[q];
         const PetscReal s = -P->mass[j] * (pi + P->p[j] / (P->rho[j] * P->rho[j])) * F;
         for (PetscInt k = 0; k < d; k++) a[k] += s * rij[k];
       }

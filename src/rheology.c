@@ -44,7 +44,7 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
         rij[k] = P->x[i * d + k] - P->x[j * d + k];
         r2 += rij[k] * rij[k];
       }
-      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2)), Vj = P->mass[j] / P->rho[j];
+      const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
       if (F == 0.0) continue;
       const PetscBool fluid = HbsphIsFluid(P, j);
       for (PetscInt a = 0; a < d; a++) {

@@ -158,6 +158,7 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
   PetscCall(sim->scene.create_particles(sim));
   PetscCall(HbsphDomainRebuild(sim->D, sim->P));
   PetscCall(HbsphNeighboursBuild(sim->N, sim->P));
+  PetscCall(HbsphNeighboursUpdateKernel(sim->N, sim->P, &sim->kernel));
   sim->lists_changed = PETSC_TRUE;
   PetscCall(HbsphParticlesGlobalCounts(sim->P, sim->comm, &sim->n_fluid_global, &sim->n_total_global));
   if (sim->scheme == HBSPH_VISCOUS_IMPLICIT && sim->terms.viscosity) PetscCall(HbsphViscousSolverCreate(sim, &sim->vs));

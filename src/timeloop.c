@@ -42,6 +42,7 @@ static PetscErrorCode UpdateNeighbourhood(HbsphSim sim, PetscBool force)
     PetscCall(HbsphNeighboursBuild(sim->N, P));
     sim->lists_changed = PETSC_TRUE;
   } else PetscCall(HbsphHaloUpdatePositions(sim->D, P));
+  PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
   PetscFunctionReturn(0);
 }
 
@@ -196,6 +197,8 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
       break;
     }
     dt_scale = retries ? dt_scale * PetscPowRealInt(0.5, retries) : PetscMin(1.0, 1.25 * dt_scale);
+    for (PetscInt i = 0; i < P->n_fluid * P->dim; i++) P->du[i] = P->u[i] - P->uold[i];
+    sim->dt_prev = sim->dt;
     sim->t += sim->dt;
     sim->step++;
     PetscCall(StepDiagnostics(sim));
@@ -217,6 +220,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   /* Fields of the final state for the reports (shear rate, viscosity), with the ghosts' positions and
      velocities brought up to date (the loop refreshes positions at the start of the next step). */
   PetscCall(HbsphHaloUpdatePositions(sim->D, P));
+  PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
   if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));

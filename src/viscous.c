@@ -15,7 +15,7 @@ PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u,
       const PetscInt j = sim->N->idx[q];
       PetscReal      r2 = 0.0;
       for (PetscInt k = 0; k < d; k++) r2 += (P->x[i * d + k] - P->x[j * d + k]) * (P->x[i * d + k] - P->x[j * d + k]);
-      const PetscReal F = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2));
+      const PetscReal F = sim->N->F[q];
       if (F == 0.0) continue;
       const PetscBool fluid = HbsphIsFluid(P, j);
       const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];

@@ -15,7 +15,8 @@ struct _n_HbsphViscousSolver {
   SNES             snes;
   Vec              U, B;
   Mat              A;
-  PetscInt         rstart; /* first global block row owned here */
+  PetscInt         rstart;    /* first global block row owned here */
+  PetscBool        predictor; /* extrapolated initial guess */
 };
 
 static PetscErrorCode LoadVelocity(HbsphViscousSolver vs, Vec U)
@@ -79,7 +80,7 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
       const PetscInt j = sim->N->idx[q];
       PetscReal      r2 = 0.0;
       for (PetscInt k = 0; k < d; k++) r2 += (P->x[i * d + k] - P->x[j * d + k]) * (P->x[i * d + k] - P->x[j * d + k]);
-      const PetscReal F     = HbsphKernelF(&sim->kernel, PetscSqrtReal(r2));
+      const PetscReal F     = sim->N->F[q];
       const PetscBool fluid = HbsphIsFluid(P, j);
       const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];
       const PetscReal c     = tdt * muij * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
@@ -218,6 +219,10 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   PetscFunctionBeginUser;
   PetscCall(PetscNew(vs));
   (*vs)->sim = sim;
+  PetscOptionsBegin(sim->comm, NULL, "Implicit viscous step", "hbsph");
+  (*vs)->predictor = PETSC_TRUE;
+  PetscCall(PetscOptionsBool("-visc_predictor", "Start the nonlinear solve from the extrapolation of the last two steps (else from u*)", "", (*vs)->predictor, &(*vs)->predictor, NULL));
+  PetscOptionsEnd();
   PetscCall(SetUpLayout(*vs)); /* so that -help lists the SNES options and bad solver options fail before the run */
   PetscFunctionReturn(0);
 }
@@ -234,28 +239,46 @@ PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs)
   PetscFunctionReturn(0);
 }
 
+/* Vectors and matrix for the current layout, the right-hand side b and the initial guess, from u* in
+   P->u (its shear rate and viscosity current). */
+PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs)
+{
+  HbsphSim        sim = vs->sim;
+  HbsphParticles *P   = sim->P;
+  const PetscInt  d   = P->dim;
+  PetscScalar    *b, *u;
+
+  PetscFunctionBeginUser;
+  if (sim->lists_changed || !vs->snes) PetscCall(SetUpLayout(vs));
+  if (sim->theta < 1.0) PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  PetscCall(VecGetArray(vs->B, &b));
+  PetscCall(VecGetArray(vs->U, &u));
+  {
+    /* Initial guess: u* (no predictor), or the extrapolation u^n + (dt/dt_prev)(u^n - u^{n-1}), which is
+       O(dt^2) from u^{n+1} on a smooth transient where u* is O(dt) away. */
+    const PetscBool extrapolate = (PetscBool)(vs->predictor && sim->dt_prev > 0.0);
+    const PetscReal ratio       = extrapolate ? sim->dt / sim->dt_prev : 0.0;
+    for (PetscInt i = 0; i < P->n_fluid * d; i++) {
+      b[i] = P->u[i] + (sim->theta < 1.0 ? (1.0 - sim->theta) * sim->dt * P->av[i] : 0.0);
+      u[i] = extrapolate ? P->uold[i] + ratio * P->du[i] : P->u[i];
+    }
+  }
+  PetscCall(VecRestoreArray(vs->U, &u));
+  PetscCall(VecRestoreArray(vs->B, &b));
+  PetscFunctionReturn(0);
+}
+
 /* Solve for u^{n+1} from u* (in P->u, its shear rate and viscosity current); the result goes to P->u. */
 PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converged)
 {
   HbsphSim            sim = vs->sim;
   HbsphParticles     *P   = sim->P;
-  const PetscInt      d   = P->dim;
-  PetscScalar        *b, *u;
   PetscInt            its, lits;
   SNESConvergedReason reason;
 
   PetscFunctionBeginUser;
-  if (sim->lists_changed || !vs->snes) PetscCall(SetUpLayout(vs));
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_SOLVE, 0, 0, 0, 0));
-  if (sim->theta < 1.0) PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
-  PetscCall(VecGetArray(vs->B, &b));
-  PetscCall(VecGetArray(vs->U, &u));
-  for (PetscInt i = 0; i < P->n_fluid * d; i++) {
-    b[i] = P->u[i] + (sim->theta < 1.0 ? (1.0 - sim->theta) * sim->dt * P->av[i] : 0.0);
-    u[i] = P->u[i];
-  }
-  PetscCall(VecRestoreArray(vs->U, &u));
-  PetscCall(VecRestoreArray(vs->B, &b));
+  PetscCall(HbsphViscousSolverPrepare(vs));
   PetscCall(SNESSolve(vs->snes, NULL, vs->U));
   PetscCall(SNESGetConvergedReason(vs->snes, &reason));
   PetscCall(SNESGetIterationNumber(vs->snes, &its));
@@ -267,10 +290,20 @@ PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converg
   if (*converged) {
     const PetscScalar *x;
     PetscCall(VecGetArrayRead(vs->U, &x));
-    PetscCall(PetscArraycpy(P->u, x, P->n_fluid * d));
+    PetscCall(PetscArraycpy(P->u, x, P->n_fluid * P->dim));
     PetscCall(VecRestoreArrayRead(vs->U, &x));
   } else PetscCall(PetscInfo(vs->snes, "Viscous SNES diverged: %s\n", SNESConvergedReasons[reason]));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_SOLVE, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverGetObjects(HbsphViscousSolver vs, SNES *snes, Vec *U, Vec *B, Mat *A)
+{
+  PetscFunctionBeginUser;
+  if (snes) *snes = vs->snes;
+  if (U) *U = vs->U;
+  if (B) *B = vs->B;
+  if (A) *A = vs->A;
   PetscFunctionReturn(0);
 }
 

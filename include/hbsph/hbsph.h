@@ -70,7 +70,7 @@ struct _n_HbsphSim {
   HbsphViscousScheme    scheme;
   HbsphViscSolverPreset visc_preset;
   PetscReal          theta;
-  PetscReal          t, t_final, dt, dt_fixed, cfl, cforce, cvisc, dt_floor, steady_tol;
+  PetscReal          t, t_final, dt, dt_prev, dt_fixed, cfl, cforce, cvisc, dt_floor, steady_tol;
   PetscInt           step, max_steps, max_retries;
   PetscReal          umax, amax, mumax, rate; /* diagnostics of the last step; rate: steady criterion */
   PetscInt           steady_interval, steady_hits;
@@ -127,6 +127,8 @@ PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u,
 PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs);
 PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs);
 PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converged);
+PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs);
+PetscErrorCode HbsphViscousSolverGetObjects(HbsphViscousSolver vs, SNES *snes, Vec *U, Vec *B, Mat *A);
 /* timeloop.c */
 PetscErrorCode HbsphSimRun(HbsphSim sim);
 PetscErrorCode HbsphSimComputeDt(HbsphSim sim);

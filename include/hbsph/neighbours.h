@@ -9,6 +9,8 @@ typedef struct {
   PetscInt *offset;   /* n + 1 */
   PetscInt *idx;      /* offset[n] */
   PetscInt  capacity; /* of idx */
+  PetscReal *F;       /* per pair: the kernel factor F(r_ij) = (dW/dr)/r at the current positions */
+  PetscInt  capF;
   PetscReal reach;
   /* binning scratch */
   PetscInt *cell_start, *cell_particles, ncap_cells, npart_cap;
@@ -17,3 +19,4 @@ typedef struct {
 PetscErrorCode HbsphNeighboursCreate(PetscReal reach, HbsphNeighbours **N);
 PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N);
 PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P);
+PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel);

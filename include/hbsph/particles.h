@@ -21,6 +21,7 @@ typedef struct {
   PetscReal *mass; /* mass */
   PetscReal *gid;  /* global identity (exact in a double up to 2^53) */
   PetscReal *kind; /* HbsphKind */
+  PetscReal *du;   /* velocity change over the last step, dim (the predictor of the implicit solve) */
   /* scratch */
   PetscReal *p;       /* pressure */
   PetscReal *gd;      /* shear rate */
@@ -35,7 +36,8 @@ typedef struct {
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;
 
-#define HBSPH_PARTICLE_MIGRATING_FIELDS 6
+#define HBSPH_PARTICLE_MIGRATING_FIELDS 7
+#define HBSPH_PARTICLE_MAX_RECORD (3 * HBSPH_MAX_DIM + 4)
 
 PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P);
 PetscErrorCode HbsphParticlesDestroy(HbsphParticles **P);

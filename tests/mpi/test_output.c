@@ -258,8 +258,17 @@ int main(int argc, char **argv)
     }
   }
 
-  /* preparing an existing output directory keeps its results */
+  /* an output directory holding results is refused unless -output_overwrite, and either way keeps them */
+  {
+    PetscErrorCode ierr;
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = HbsphOutputPrepare(sim);
+    PetscCall(PetscPopErrorHandler());
+    CHECK(ierr == PETSC_ERR_USER_INPUT, "HbsphOutputPrepare accepted a directory holding earlier results (error %d)", (int)ierr);
+  }
+  sim->output_overwrite = PETSC_TRUE;
   PetscCall(HbsphOutputPrepare(sim));
+  sim->output_overwrite = PETSC_FALSE;
   if (sim->rank == 0) CHECK(FileExists(sim->output_dir, "snap_000000.h5") && FileExists(sim->output_dir, "snap_000001.h5") && FileExists(sim->output_dir, "snapshots.xmf"), "HbsphOutputPrepare removed earlier results");
 
   /* a restart: the index cache is gone, the third snapshot's index must still list the first two */

@@ -10,6 +10,7 @@ Checks (each may repeat):
   --fail REGEX         refused input: the run must exit non-zero, print REGEX, and leave --out as it was
   --diverge REGEX      a run that starts and then fails: non-zero exit, REGEX printed, and a
                        summary.json with status "failed" (the last good state is written)
+  --same-key DIR KEY   summary.json[KEY] equals DIR/summary.json[KEY]
   --same-profile DIR TOL   profile.csv equals DIR/profile.csv row by row within TOL (max abs
                        difference over all columns relative to the column's max magnitude)
 The output directory is removed first: the test owns it.
@@ -37,6 +38,7 @@ def main():
     ap.add_argument("--fail")
     ap.add_argument("--diverge")
     ap.add_argument("--same-profile", nargs=2, metavar=("DIR", "TOL"))
+    ap.add_argument("--same-key", nargs=2, action="append", default=[], metavar=("DIR", "KEY"))
     ap.add_argument("args", nargs=argparse.REMAINDER)
     a = ap.parse_args()
     args = a.args[1:] if a.args[:1] == ["--"] else a.args
@@ -90,6 +92,13 @@ def main():
                 print(f"check {key} = {json.dumps(s.get(key))} == {val}: {'ok' if ok else 'FAILED'}")
                 if not ok:
                     failures.append(f"{key} = {s.get(key)} not == {val}")
+            for ref_dir, key in a.same_key:
+                with open(os.path.join(ref_dir, "summary.json")) as f:
+                    ref = json.load(f)
+                ok = s.get(key) == ref.get(key)
+                print(f"check {key} = {s.get(key)} equals {ref.get(key)} of {ref_dir}: {'ok' if ok else 'FAILED'}")
+                if not ok:
+                    failures.append(f"{key} = {s.get(key)} differs from {ref.get(key)} of {ref_dir}")
             if a.same_profile:
                 ref_dir, tol = a.same_profile[0], float(a.same_profile[1])
                 h1, r1 = read_profile(os.path.join(a.out, "profile.csv"))

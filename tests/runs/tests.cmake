@@ -43,6 +43,7 @@ hbsph_run_test(run_hb_fixedpoint_fails 2 CHECKS "--diverge=viscous solve failed.
 set(TIGHT -snes_rtol 1e-12 -ksp_rtol 1e-13 -snes_stol 0)
 hbsph_run_test(run_ranks1_ny11 1 ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT} FIXTURES_SETUP ranks1)
 hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
+  --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 snes_iterations --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 steps
   ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT} FIXTURES_REQUIRED ranks1)
 
 # Bad input: refused before any work, naming the option and the allowed range, nothing written.

@@ -1,0 +1,18 @@
+# MPI tests of the parallel pieces: hbsph_mpi_test(name source nranks [args...]) from tests/CMakeLists.txt.
+hbsph_mpi_test(mpi_output_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_output.c 2)
+hbsph_mpi_test(mpi_output_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_output.c 1)
+# Neighbour lists and halo against an O(N^2) brute force over all periodic images.
+hbsph_mpi_test(mpi_neighbours_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_neighbours.c 1)
+hbsph_mpi_test(mpi_neighbours_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_neighbours.c 2)
+# Repeated migration: identity, carried data, cell ownership and the halo's (gid, image) set every round.
+hbsph_mpi_test(mpi_migration_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_migration.c 1)
+hbsph_mpi_test(mpi_migration_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_migration.c 2)
+# METIS and slab balance on a non-uniform load, the repartition trigger, rank-independent density.
+hbsph_mpi_test(mpi_partition_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_partition.c 1)
+hbsph_mpi_test(mpi_partition_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_partition.c 2)
+# Throughput benchmark (scripts/bench_neighbours.sh), not a ctest test.
+add_executable(bench_neighbours ${CMAKE_CURRENT_SOURCE_DIR}/mpi/bench_neighbours.c)
+target_link_libraries(bench_neighbours PRIVATE hbsph_core)
+# The physics terms against closed forms and pair-by-pair sums; the Picard matrix against the residual.
+hbsph_mpi_test(mpi_terms_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 1)
+hbsph_mpi_test(mpi_terms_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2)
