@@ -23,6 +23,8 @@ PetscErrorCode HbsphDomainCreate(MPI_Comm comm, PetscInt dim, const PetscReal lo
     d->periodic[k] = k < dim ? periodic[k] : PETSC_FALSE;
     d->len[k]      = d->hi[k] - d->lo[k];
     PetscCheck(d->len[k] > 0.0, comm, PETSC_ERR_USER_INPUT, "Domain extent along axis %" PetscInt_FMT " must be positive", k);
+    /* The halo makes the +-1 periodic images only: a shorter period would need more (and lose pairs). */
+    PetscCheck(k >= dim || !d->periodic[k] || d->len[k] >= reach, comm, PETSC_ERR_USER_INPUT, "Periodic extent %g along axis %" PetscInt_FMT " is shorter than the interaction reach %g (kernel support + skin): make the box longer (e.g. -lx)", (double)d->len[k], k, (double)reach);
     d->ncell[k] = k < dim ? PetscMax(1, (PetscInt)PetscFloorReal(d->len[k] / reach)) : 1;
     d->cell[k]  = d->len[k] / d->ncell[k];
     d->ncells *= d->ncell[k];
@@ -297,10 +299,17 @@ PetscErrorCode HbsphDomainRebuild(HbsphDomain *D, HbsphParticles *P)
         while (*x < D->lo[k]) *x += D->len[k];
         while (*x >= D->hi[k]) *x -= D->len[k];
       }
-  if (!D->partitioned) PetscCall(HbsphDomainPartition(D, P));
-  else if (D->size > 1) {
+  if (!D->partitioned) {
+    PetscCall(HbsphDomainPartition(D, P));
+    PetscCall(HbsphDomainImbalance(D, P, &D->partition_imbalance));
+  } else if (D->size > 1) {
     PetscCall(HbsphDomainImbalance(D, P, &D->last_imbalance));
-    if (D->last_imbalance > D->imbalance_tol) PetscCall(HbsphDomainPartition(D, P));
+    /* Repartition past the tolerance, unless the last partition could do no better (a tolerance tighter
+       than the cell granularity allows would otherwise repartition at every rebuild). */
+    if (D->last_imbalance > D->imbalance_tol && D->last_imbalance > 1.02 * D->partition_imbalance) {
+      PetscCall(HbsphDomainPartition(D, P));
+      PetscCall(HbsphDomainImbalance(D, P, &D->partition_imbalance));
+    }
   }
   PetscCall(HbsphDomainMigrate(D, P));
   PetscCall(SortOwned(D, P));

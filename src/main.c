@@ -8,9 +8,11 @@ int main(int argc, char **argv)
 {
   HbsphSim  sim;
   PetscBool help_only = PETSC_FALSE, failed;
+  int       sim_signal;
 
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
   PetscCall(PetscOptionsHasHelp(NULL, &help_only));
+  PetscCall(HbsphSignalsInstall());
   PetscCall(HbsphSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(HbsphSimSetFromOptions(sim));
   PetscCall(HbsphSimSetUp(sim));
@@ -25,11 +27,12 @@ int main(int argc, char **argv)
     PetscCall(HbsphOutputFinalize(sim));
   }
   failed = sim->stop_reason[0] ? PETSC_TRUE : PETSC_FALSE;
-  if (failed) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: run stopped: %s\n", sim->stop_reason));
+  if (failed) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: run stopped: %s%s%s\n", sim->stop_reason, sim->last_checkpoint[0] ? "; last good state in " : "", sim->last_checkpoint));
   else if (!help_only) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "hbsph: done: %" PetscInt_FMT " steps to t = %g%s; relative L2 error %g, Linf %g; reports in %s\n", sim->step, (double)sim->t, sim->steady ? " (steady)" : "", (double)sim->err_l2, (double)sim->err_linf, sim->output_dir));
+  sim_signal = sim->stop_signal;
   PetscCall(HbsphSimDestroy(&sim));
   PetscCall(HbsphSceneFinalizePackage());
   PetscCall(HbsphRheologyFinalizePackage());
   PetscCall(PetscFinalize());
-  return failed ? 1 : 0;
+  return sim_signal ? 2 : (failed ? 1 : 0);
 }

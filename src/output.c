@@ -118,7 +118,7 @@ PetscErrorCode HbsphOutputPrepare(HbsphSim sim)
       }
     }
     PetscCallMPI(MPI_Bcast(&exists, 1, MPIU_BOOL, 0, sim->comm));
-    PetscCheck(!exists || overwrite, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s already holds the results of an earlier run: choose another -output_dir, or pass -output_overwrite to replace them", sim->output_dir);
+    PetscCheck(!exists || overwrite || sim->restarted, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s already holds the results of an earlier run: choose another -output_dir, or pass -output_overwrite to replace them", sim->output_dir);
   }
   PetscCall(PetscInfo(NULL, "Snapshots go to %s\n", sim->output_dir));
   PetscFunctionReturn(0);

@@ -109,6 +109,9 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->dt_fixed = 0.0;
   PetscCall(PetscOptionsReal("-dt", "Fixed time step (s); 0 chooses it from the limits above every step", "", sim->dt_fixed, &sim->dt_fixed, NULL));
   CHECK_NONNEG("-dt", sim->dt_fixed);
+  sim->rho_band = 0.5;
+  PetscCall(PetscOptionsReal("-rho_band", "Stop as diverged when a fluid density leaves rho0 (1 +- this)", "", sim->rho_band, &sim->rho_band, NULL));
+  PetscCheck(sim->rho_band > 0.0 && sim->rho_band < 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-rho_band %g is out of range: allowed (0, 1)", (double)sim->rho_band);
   sim->dt_floor = 1e-12;
   PetscCall(PetscOptionsReal("-dt_floor", "Stop as diverged when the time step falls below this (s)", "", sim->dt_floor, &sim->dt_floor, NULL));
   CHECK_POSITIVE("-dt_floor", sim->dt_floor);
@@ -129,6 +132,11 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsBool("-output_overwrite", "Replace the results of an earlier run in -output_dir", "", sim->output_overwrite, &sim->output_overwrite, NULL));
   sim->allow_unused_options = PETSC_FALSE;
   PetscCall(PetscOptionsBool("-allow_unused_options", "Accept options that this run does not use (otherwise an error)", "", sim->allow_unused_options, &sim->allow_unused_options, NULL));
+  sim->checkpoint_interval = 0;
+  PetscCall(PetscOptionsInt("-checkpoint_interval", "Steps between HDF5 checkpoints (0: only when a run stops early); restart with -restart", "", sim->checkpoint_interval, &sim->checkpoint_interval, NULL));
+  PetscCheck(sim->checkpoint_interval >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-checkpoint_interval %" PetscInt_FMT " is out of range: allowed >= 0", sim->checkpoint_interval);
+  sim->restart_file[0] = 0;
+  PetscCall(PetscOptionsString("-restart", "Continue from this checkpoint file (give the run's other options again)", "", sim->restart_file, sim->restart_file, sizeof(sim->restart_file), &sim->restarted));
   sim->output_interval = 0;
   PetscCall(PetscOptionsInt("-output_interval", "Steps between HDF5 snapshots (0: initial and final only)", "", sim->output_interval, &sim->output_interval, NULL));
   PetscCheck(sim->output_interval >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-output_interval %" PetscInt_FMT " is out of range: allowed >= 0", sim->output_interval);
@@ -155,7 +163,10 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
   PetscCall(HbsphDomainCreate(sim->comm, sim->dim, sim->scene.lo, sim->scene.hi, sim->scene.periodic, sim->kernel.support + sim->skin, &sim->D));
   PetscCall(HbsphDomainSetFromOptions(sim->D));
   PetscCall(HbsphNeighboursCreate(sim->kernel.support + sim->skin, &sim->N));
-  PetscCall(sim->scene.create_particles(sim));
+  sim->dt_scale        = 1.0;
+  sim->checkpoint_step = -1;
+  if (sim->restarted) PetscCall(HbsphCheckpointRead(sim, sim->restart_file));
+  else PetscCall(sim->scene.create_particles(sim));
   PetscCall(HbsphDomainRebuild(sim->D, sim->P));
   PetscCall(HbsphNeighboursBuild(sim->N, sim->P));
   PetscCall(HbsphNeighboursUpdateKernel(sim->N, sim->P, &sim->kernel));
@@ -175,6 +186,7 @@ PetscErrorCode HbsphSimDestroy(HbsphSim *sim)
   PetscCall(HbsphDomainDestroy(&(*sim)->D));
   PetscCall(HbsphParticlesDestroy(&(*sim)->P));
   PetscCall(PetscFree((*sim)->hist));
+  PetscCall(PetscFree2((*sim)->xsave, (*sim)->rhosave));
   PetscCall(PetscFree(*sim));
   PetscFunctionReturn(0);
 }

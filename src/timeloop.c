@@ -46,22 +46,31 @@ static PetscErrorCode UpdateNeighbourhood(HbsphSim sim, PetscBool force)
   PetscFunctionReturn(0);
 }
 
-/* Every value finite? (a cheap guard; a diverging run stops with a message, not garbage) */
-static PetscErrorCode CheckFinite(HbsphSim sim, PetscBool *ok)
+/* Is the state sane? NaN or Inf, a density out of the band around rho0, or a fluid particle on the wrong
+   side of a wall make the run stop with a message naming the cause (a diverging run says so). */
+static PetscErrorCode CheckState(HbsphSim sim, char *why, size_t len)
 {
   HbsphParticles *P = sim->P;
-  PetscInt        bad = 0, gbad;
+  const PetscInt  d = P->dim;
+  PetscInt        bad[3] = {0, 0, 0}, gbad[3];
 
   PetscFunctionBeginUser;
-  for (PetscInt i = 0; i < P->n_fluid * P->dim; i++) bad += !PetscIsNormalReal(P->u[i]) && P->u[i] != 0.0;
-  for (PetscInt i = 0; i < P->n_fluid; i++) bad += !(P->rho[i] > 0.0 && PetscIsNormalReal(P->rho[i]));
-  PetscCall(MPIU_Allreduce(&bad, &gbad, 1, MPIU_INT, MPI_SUM, sim->comm));
-  *ok = gbad ? PETSC_FALSE : PETSC_TRUE;
+  why[0] = 0;
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    for (PetscInt k = 0; k < d; k++) bad[0] += (PetscIsInfOrNanReal(P->u[i * d + k]) || PetscIsInfOrNanReal(P->x[i * d + k])) ? 1 : 0;
+    if (PetscIsInfOrNanReal(P->rho[i]) || PetscAbsReal(P->rho[i] / sim->eos.rho0 - 1.0) > sim->rho_band) bad[1]++;
+    if (sim->scene.fluid_inside && !sim->scene.fluid_inside(sim, &P->x[i * d])) bad[2]++;
+  }
+  PetscCall(MPIU_Allreduce(bad, gbad, 3, MPIU_INT, MPI_SUM, sim->comm));
+  if (gbad[0]) PetscCall(PetscSNPrintf(why, len, "non-finite velocity or position of %" PetscInt_FMT " particle(s)", gbad[0]));
+  else if (gbad[1]) PetscCall(PetscSNPrintf(why, len, "density of %" PetscInt_FMT " particle(s) outside rho0 (1 +- %g) (-rho_band)", gbad[1], (double)sim->rho_band));
+  else if (gbad[2]) PetscCall(PetscSNPrintf(why, len, "%" PetscInt_FMT " fluid particle(s) crossed a wall", gbad[2]));
   PetscFunctionReturn(0);
 }
 
 /* One step of size sim->dt from the state in P; *converged is false if the implicit solve failed, in
-   which case the state is left as it was (positions and densities change only after the solve). */
+   which case the state is left as it was (positions and densities change only after the solve). The
+   state at the start is kept (uold, xsave, rhosave) so that a step found to diverge can be undone. */
 static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
 {
   HbsphParticles *P  = sim->P;
@@ -70,7 +79,14 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
 
   PetscFunctionBeginUser;
   *converged = PETSC_TRUE;
+  if (nf * d > sim->cap_save) {
+    sim->cap_save = 2 * nf * d;
+    PetscCall(PetscFree2(sim->xsave, sim->rhosave));
+    PetscCall(PetscMalloc2(sim->cap_save, &sim->xsave, sim->cap_save, &sim->rhosave));
+  }
   PetscCall(PetscArraycpy(P->uold, P->u, nf * d));
+  PetscCall(PetscArraycpy(sim->xsave, P->x, nf * d));
+  PetscCall(PetscArraycpy(sim->rhosave, P->rho, nf));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, d));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
   if (sim->terms.pressure || sim->terms.walls) PetscCall(HbsphComputePressure(sim));
@@ -106,7 +122,7 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
   const PetscInt  d = P->dim;
-  PetscReal       loc[3] = {0, 0, 0}, glob[3];
+  PetscReal       loc[4] = {0, 0, 0, (PetscReal)HbsphSignalPending()}, glob[4];
 
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < P->n_fluid; i++) {
@@ -119,10 +135,11 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
     loc[1] = PetscMax(loc[1], a2);
     loc[2] = PetscMax(loc[2], P->mu[i]);
   }
-  PetscCall(MPIU_Allreduce(loc, glob, 3, MPIU_REAL, MPIU_MAX, sim->comm));
-  sim->umax  = PetscSqrtReal(glob[0]);
-  sim->amax  = PetscSqrtReal(glob[1]);
-  sim->mumax = glob[2];
+  PetscCall(MPIU_Allreduce(loc, glob, 4, MPIU_REAL, MPIU_MAX, sim->comm));
+  sim->umax        = PetscSqrtReal(glob[0]);
+  sim->amax        = PetscSqrtReal(glob[1]);
+  sim->mumax       = glob[2];
+  sim->stop_signal = (int)glob[3]; /* any rank's SIGTERM/SIGINT stops all ranks at the same step */
   PetscFunctionReturn(0);
 }
 
@@ -155,35 +172,53 @@ static PetscErrorCode CheckSteady(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
+/* Undo the step just taken (found to diverge): back to the state at its start. */
+static PetscErrorCode UndoStep(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscArraycpy(P->u, P->uold, P->n_fluid * P->dim));
+  PetscCall(PetscArraycpy(P->x, sim->xsave, P->n_fluid * P->dim));
+  PetscCall(PetscArraycpy(P->rho, sim->rhosave, P->n_fluid));
+  sim->t -= sim->dt;
+  sim->step--;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode HbsphSimRun(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
-  PetscReal       dt_scale = 1.0;
 
   PetscFunctionBeginUser;
   if (sim->terms.delta_sph && sim->delta == 0.0) sim->terms.delta_sph = PETSC_FALSE;
   PetscCall(PetscTime(&sim->wall_start));
   sim->wall_last_progress = sim->wall_start;
-  /* Initial diagnostics: the viscosity of the initial state sets the first explicit viscous limit. */
-  PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
-  if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
-  sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
-  {
-    PetscReal mu = 0.0;
-    for (PetscInt i = 0; i < P->n_fluid; i++) mu = PetscMax(mu, P->mu[i]);
-    PetscCall(MPIU_Allreduce(&mu, &sim->mumax, 1, MPIU_REAL, MPIU_MAX, sim->comm));
-  }
-  PetscCall(HbsphOutputSnapshot(sim));
+  sim->step_last_progress = sim->step;
+  if (!sim->restarted) {
+    /* The viscosity of the initial state sets the first explicit viscous limit. */
+    PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
+    if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+    sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
+    {
+      PetscReal mu = 0.0;
+      for (PetscInt i = 0; i < P->n_fluid; i++) mu = PetscMax(mu, P->mu[i]);
+      PetscCall(MPIU_Allreduce(&mu, &sim->mumax, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+    }
+    PetscCall(HbsphOutputSnapshot(sim));
+  } else PetscCall(PetscPrintf(sim->comm, "Restarted from %s at step %" PetscInt_FMT ", t = %g\n", sim->restart_file, sim->step, (double)sim->t));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
 
   PetscCall(PetscLogStagePush(HBSPH_STAGE_TIMELOOP));
   while (sim->t < sim->t_final * (1.0 - 1e-12) && sim->step < sim->max_steps) {
-    PetscBool converged = PETSC_FALSE, ok = PETSC_TRUE;
+    PetscBool converged = PETSC_FALSE;
     PetscInt  retries   = 0;
+    char      why[160];
 
-    if (sim->step > 0) PetscCall(UpdateNeighbourhood(sim, PETSC_FALSE));
+    if (sim->step > 0 || sim->restarted) PetscCall(UpdateNeighbourhood(sim, sim->force_rebuild));
+    sim->force_rebuild = PETSC_FALSE;
     PetscCall(HbsphSimComputeDt(sim));
-    sim->dt = PetscMin(sim->dt * dt_scale, sim->t_final - sim->t);
+    sim->dt = PetscMin(sim->dt * sim->dt_scale, sim->t_final - sim->t);
     for (;;) {
       PetscCall(Step(sim, &converged));
       if (converged) break;
@@ -196,27 +231,35 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
       PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "viscous solve failed at step %" PetscInt_FMT ", t = %g, dt = %g after %" PetscInt_FMT " retries (the explicit viscous limit here is about %g)", sim->step, (double)sim->t, (double)sim->dt, retries, (double)(sim->cvisc * sim->eos.rho0 * sim->h * sim->h / PetscMax(sim->mumax, PETSC_SMALL))));
       break;
     }
-    dt_scale = retries ? dt_scale * PetscPowRealInt(0.5, retries) : PetscMin(1.0, 1.25 * dt_scale);
-    for (PetscInt i = 0; i < P->n_fluid * P->dim; i++) P->du[i] = P->u[i] - P->uold[i];
-    sim->dt_prev = sim->dt;
+    sim->dt_scale = retries ? sim->dt_scale * PetscPowRealInt(0.5, retries) : PetscMin(1.0, 1.25 * sim->dt_scale);
     sim->t += sim->dt;
     sim->step++;
     PetscCall(StepDiagnostics(sim));
-    PetscCall(CheckFinite(sim, &ok));
-    if (!ok) {
-      PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "diverged: non-finite velocity or non-positive density at step %" PetscInt_FMT ", t = %g, dt = %g", sim->step, (double)sim->t, (double)sim->dt));
+    PetscCall(CheckState(sim, why, sizeof(why)));
+    if (why[0]) {
+      PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "diverged at step %" PetscInt_FMT ", t = %g, dt = %g: %s", sim->step, (double)sim->t, (double)sim->dt, why));
+      PetscCall(UndoStep(sim));
       break;
     }
+    for (PetscInt i = 0; i < P->n_fluid * P->dim; i++) P->du[i] = P->u[i] - P->uold[i];
+    sim->dt_prev = sim->dt;
     if (sim->dt < sim->dt_floor) {
       PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "diverged: time step %g fell below -dt_floor %g at step %" PetscInt_FMT ", t = %g", (double)sim->dt, (double)sim->dt_floor, sim->step, (double)sim->t));
       break;
     }
+    if (sim->stop_signal) {
+      PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "interrupted by signal %d at step %" PetscInt_FMT ", t = %g", sim->stop_signal, sim->step, (double)sim->t));
+      break;
+    }
     if (sim->output_interval > 0 && sim->step % sim->output_interval == 0) PetscCall(HbsphOutputSnapshot(sim));
+    if (sim->checkpoint_interval > 0 && sim->step % sim->checkpoint_interval == 0) PetscCall(HbsphCheckpointWrite(sim));
     PetscCall(HbsphReportProgress(sim, PETSC_FALSE));
     PetscCall(CheckSteady(sim));
     if (sim->steady) break;
   }
   PetscCall(PetscLogStagePop());
+  /* A run that stops early leaves a checkpoint of its last good state; so does a checkpointing run. */
+  if ((sim->stop_reason[0] || sim->checkpoint_interval > 0) && sim->checkpoint_step != sim->step) PetscCall(HbsphCheckpointWrite(sim));
   /* Fields of the final state for the reports (shear rate, viscosity), with the ghosts' positions and
      velocities brought up to date (the loop refreshes positions at the start of the next step). */
   PetscCall(HbsphHaloUpdatePositions(sim->D, P));

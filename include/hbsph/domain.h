@@ -25,7 +25,7 @@ typedef struct {
   PetscReal          imbalance_tol; /* repartition when max/mean owned count exceeds this */
   PetscBool          partitioned;
   PetscInt           n_partitions, n_rebuilds;
-  PetscReal          last_imbalance;
+  PetscReal          last_imbalance, partition_imbalance; /* now, and just after the last partition */
 
   PetscSF      halo;
   MPI_Datatype unit[16]; /* contiguous units of 1..15 reals, created on first use */

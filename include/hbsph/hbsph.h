@@ -41,6 +41,7 @@ typedef struct {
   PetscReal G;      /* pressure gradient magnitude */
   PetscErrorCode (*exact)(HbsphSim, const PetscReal *x, PetscReal *u);
   PetscErrorCode (*create_particles)(HbsphSim);
+  PetscBool (*fluid_inside)(HbsphSim, const PetscReal *x); /* false once a fluid particle has crossed a wall */
 } HbsphScene;
 
 typedef PetscErrorCode (*HbsphSceneCreateFn)(HbsphSim, HbsphScene *);
@@ -73,6 +74,10 @@ struct _n_HbsphSim {
   PetscReal          t, t_final, dt, dt_prev, dt_fixed, cfl, cforce, cvisc, dt_floor, steady_tol;
   PetscInt           step, max_steps, max_retries;
   PetscReal          umax, amax, mumax, rate; /* diagnostics of the last step; rate: steady criterion */
+  PetscReal          rho_band;                /* stop when |rho/rho0 - 1| exceeds this */
+  PetscReal          dt_scale;                /* reduction of dt after failed solves, recovering over steps */
+  PetscReal         *xsave, *rhosave;         /* the last good state (with P->uold) */
+  PetscInt           cap_save;
   PetscInt           steady_interval, steady_hits;
   PetscReal          t_steady_last, E_steady_last;
   PetscBool          steady;
@@ -88,6 +93,10 @@ struct _n_HbsphSim {
   char           output_dir[PETSC_MAX_PATH_LEN];
   PetscInt       output_interval, progress_interval, snapshots_written;
   PetscBool      output_overwrite, allow_unused_options;
+  PetscInt       checkpoint_interval, checkpoint_step;
+  char           restart_file[PETSC_MAX_PATH_LEN], last_checkpoint[PETSC_MAX_PATH_LEN];
+  PetscBool      restarted, force_rebuild;
+  int            stop_signal;
   PetscLogDouble wall_start, wall_last_progress;
   PetscInt64     snes_its, ksp_its, solves, n_fluid_global, n_total_global;
   PetscReal      err_l2, err_linf;
@@ -136,6 +145,11 @@ PetscErrorCode HbsphSimComputeDt(HbsphSim sim);
 PetscErrorCode HbsphSimComputeError(HbsphSim sim, PetscReal *l2, PetscReal *linf);
 PetscErrorCode HbsphReportProgress(HbsphSim sim, PetscBool force);
 PetscErrorCode HbsphReportWrite(HbsphSim sim);
+/* checkpoint.c */
+PetscErrorCode HbsphCheckpointWrite(HbsphSim sim);
+PetscErrorCode HbsphCheckpointRead(HbsphSim sim, const char file[]);
+PetscErrorCode HbsphSignalsInstall(void);
+int            HbsphSignalPending(void);
 /* output.c */
 PetscErrorCode HbsphOutputPrepare(HbsphSim sim);
 PetscErrorCode HbsphOutputSnapshot(HbsphSim sim);

@@ -28,6 +28,11 @@ static PetscErrorCode Exact(HbsphSim sim, const PetscReal *x, PetscReal *u)
   PetscFunctionReturn(0);
 }
 
+static PetscBool FluidInside(HbsphSim sim, const PetscReal *x)
+{
+  return (PetscBool)(x[1] > 0.0 && x[1] < poiseuille.H);
+}
+
 static PetscErrorCode CreateParticles(HbsphSim sim)
 {
   const Poiseuille *s   = &poiseuille;
@@ -92,6 +97,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   scene->has_exact   = PETSC_TRUE;
   scene->exact       = Exact;
   scene->create_particles = CreateParticles;
+  scene->fluid_inside     = FluidInside;
 
   /* Body force and the terms this scene needs: no free surface, walls yes. */
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;

@@ -29,17 +29,17 @@ static double Elapsed(MPI_Comm comm, double t0)
 
 static PetscErrorCode DensitySum(const HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kern, PetscReal *out)
 {
-  const PetscInt  d  = P->dim;
+  const PetscInt d   = P->dim;
   const PetscReal w0 = HbsphKernelW(kern, 0.0);
 
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < P->n_owned; i++) {
     const PetscReal *xi = &P->x[i * d];
-    PetscReal        r  = P->mass[i] * w0;
+    PetscReal r         = P->mass[i] * w0;
     for (PetscInt q = N->offset[i]; q < N->offset[i + 1]; q++) {
-      const PetscInt   j  = N->idx[q];
+      const PetscInt j    = N->idx[q];
       const PetscReal *xj = &P->x[j * d];
-      PetscReal        r2 = 0.0;
+      PetscReal r2        = 0.0;
       for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
       r += P->mass[j] * HbsphKernelW(kern, PetscSqrtReal(r2));
     }
@@ -50,17 +50,17 @@ static PetscErrorCode DensitySum(const HbsphNeighbours *N, const HbsphParticles 
 
 int main(int argc, char **argv)
 {
-  MPI_Comm         comm;
-  PetscMPIInt      rank, size;
-  PetscInt         n_req = 100000, repeat = 5, side, n;
-  PetscReal        skin = 0.0, lo[2] = {0, 0}, hi[2], *rho_sum;
-  const PetscBool  periodic[2] = {PETSC_TRUE, PETSC_TRUE};
-  const PetscReal  dx = 1.0;
-  HbsphParticles  *P;
-  HbsphDomain     *D;
+  MPI_Comm comm;
+  PetscMPIInt rank, size;
+  PetscInt n_req = 100000, repeat = 5, side, n;
+  PetscReal skin = 0.0, lo[2] = {0, 0}, hi[2], *rho_sum;
+  const PetscBool periodic[2] = {PETSC_TRUE, PETSC_TRUE};
+  const PetscReal dx          = 1.0;
+  HbsphParticles *P;
+  HbsphDomain *D;
   HbsphNeighbours *N;
-  double          *t_reb, *t_halo, *t_nb, *t_rho, t_first, med[4], best[4], t0;
-  PetscInt64       loc[3], glob[3]; /* pairs in the lists, ghosts, owned */
+  double *t_reb, *t_halo, *t_nb, *t_rho, t_first, med[4], best[4], t0;
+  PetscInt64 loc[3], glob[3]; /* pairs in the lists, ghosts, owned */
 
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
   comm = PETSC_COMM_WORLD;
@@ -71,11 +71,11 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsGetInt(NULL, NULL, "-repeat", &repeat, NULL));
   PetscCall(PetscOptionsGetReal(NULL, NULL, "-skin", &skin, NULL));
   PetscCheck(n_req >= 100 && repeat >= 1 && skin >= 0.0, comm, PETSC_ERR_USER_INPUT, "-n must be >= 100, -repeat >= 1, -skin >= 0");
-  side = (PetscInt)PetscFloorReal(PetscSqrtReal((PetscReal)n_req) + 0.5);
-  n    = side * side;
-  hi[0] = hi[1] = side * dx;
-  const HbsphKernel kern  = HbsphKernelCreate(2, 1.5 * dx);
-  const PetscReal   reach = kern.support + skin * dx;
+  side  = (PetscInt)PetscFloorReal(PetscSqrtReal((PetscReal)n_req) + 0.5);
+  n     = side * side;
+  hi[0] = hi[1]          = side * dx;
+  const HbsphKernel kern = HbsphKernelCreate(2, 1.5 * dx);
+  const PetscReal reach  = kern.support + skin * dx;
 
   PetscCall(HbsphParticlesCreate(2, &P));
   PetscCall(HbsphParticlesReserve(P, (PetscInt)(1.3 * n / size) + 1024));
@@ -131,8 +131,10 @@ int main(int argc, char **argv)
     PetscReal s = 0.0;
     for (PetscInt i = 0; i < P->n_owned; i++) s += rho_sum[i];
     PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &s, 1, MPIU_REAL, MPI_SUM, comm));
-    PetscCall(PetscPrintf(comm, "bench_neighbours: N %" PetscInt_FMT " (%" PetscInt_FMT "^2 lattice, periodic 2D, h 1.5 dx, reach %.2f dx), %d rank(s), %" PetscInt_FMT " repeats; %" PetscInt64_FMT " ghosts, %" PetscInt64_FMT " pairs in the lists (%.1f per particle), mean summed density %.6f\n", n, side, (double)(reach / dx), size, repeat, glob[1], glob[0],
-                          (double)glob[0] / n, (double)(s / n)));
+    PetscCall(PetscPrintf(comm,
+                          "bench_neighbours: N %" PetscInt_FMT " (%" PetscInt_FMT "^2 lattice, periodic 2D, h 1.5 dx, reach %.2f dx), %d rank(s), %" PetscInt_FMT " repeats; %" PetscInt64_FMT " ghosts, %" PetscInt64_FMT
+                          " pairs in the lists (%.1f per particle), mean summed density %.6f\n",
+                          n, side, (double)(reach / dx), size, repeat, glob[1], glob[0], (double)glob[0] / n, (double)(s / n)));
   }
   PetscCall(PetscPrintf(comm, "  %-34s %10.4f s\n", "HbsphDomainRebuild (first)", t_first));
   PetscCall(PetscPrintf(comm, "  %-34s %10.4f s    best %10.4f s   %.3e particles/s\n", "HbsphDomainRebuild (no motion)", med[0], best[0], n / med[0]));

@@ -12,16 +12,16 @@ static PETSC_UNUSED int mpi_check_failures = 0; /* this rank's failed checks */
 static PETSC_UNUSED int mpi_check_reported = 0; /* printed failure messages (capped) */
 
 /* Count a failure; print the first few of them with the rank. */
-#define MPI_CHECK(cond, rank, ...) \
-  do { \
-    if (!(cond)) { \
-      mpi_check_failures++; \
-      if (mpi_check_reported++ < 20) { \
-        fprintf(stderr, "[%d] %s:%d: check failed: %s: ", (int)(rank), __FILE__, __LINE__, #cond); \
-        fprintf(stderr, __VA_ARGS__); \
-        fprintf(stderr, "\n"); \
-      } \
-    } \
+#define MPI_CHECK(cond, rank, ...)                                                                                                                                                                                                                       \
+  do {                                                                                                                                                                                                                                                   \
+    if (!(cond)) {                                                                                                                                                                                                                                       \
+      mpi_check_failures++;                                                                                                                                                                                                                              \
+      if (mpi_check_reported++ < 20) {                                                                                                                                                                                                                   \
+        fprintf(stderr, "[%d] %s:%d: check failed: %s: ", (int)(rank), __FILE__, __LINE__, #cond);                                                                                                                                                       \
+        fprintf(stderr, __VA_ARGS__);                                                                                                                                                                                                                    \
+        fprintf(stderr, "\n");                                                                                                                                                                                                                           \
+      }                                                                                                                                                                                                                                                  \
+    }                                                                                                                                                                                                                                                    \
   } while (0)
 
 /* splitmix64: a counter-based generator, so a particle's random numbers are a function of its gid. */
@@ -52,12 +52,13 @@ static inline PetscErrorCode MpiCheckGlobalFailures(MPI_Comm comm, int *total)
    every pair (j, image m) with |xi - (xj + m L)| < reach, m ranging over all integer vectors on the
    periodic axes (so a pair may interact through several images when L < 2 reach). The separation is
    computed exactly as the code does for a ghost, xj + m L being the ghost position, so each pair term is
-   bitwise the one the code computes and only the summation order differs. */
+   bitwise the one the code computes and only the summation order differs. Positions on periodic axes
+   must be wrapped into [lo, hi) (as HbsphDomainRebuild leaves them). */
 typedef struct {
-  PetscReal rho;                    /* sum_j m_j W, with the self term */
-  PetscReal grad[HBSPH_MAX_DIM];    /* sum_j V_j grad_i W_ij */
-  PetscReal grad_scale;             /* sum_j V_j |grad_i W_ij| */
-  PetscInt  n_support, n_reach;     /* (j, image) pairs within support / within reach, no self */
+  PetscReal rho;                 /* sum_j m_j W, with the self term */
+  PetscReal grad[HBSPH_MAX_DIM]; /* sum_j V_j grad_i W_ij */
+  PetscReal grad_scale;          /* sum_j V_j |grad_i W_ij| */
+  PetscInt n_support, n_reach;   /* (j, image) pairs within support / within reach, no self */
 } MpiCheckSums;
 
 /* An (gid, image) key: image components in [-3, 3] per axis. */
@@ -73,12 +74,15 @@ static inline int MpiCheckCompareKeys(const void *a, const void *b)
 }
 
 /* mass, rho: NULL to only count and list pairs. keys: if not NULL, receives n_reach keys (capacity nkeys_cap; the count is returned in n_reach). */
-static inline void MpiCheckBruteForce(PetscInt dim, const PetscReal len[], const PetscBool periodic[], const HbsphKernel *kern, PetscReal reach, PetscInt n, const PetscReal *xg, const PetscReal *mass, const PetscReal *rho, PetscInt self, const PetscReal *xi, MpiCheckSums *s, int64_t *keys, PetscInt nkeys_cap)
+static inline void MpiCheckBruteForce(PetscInt dim, const PetscReal len[], const PetscBool periodic[], const HbsphKernel *kern, PetscReal reach, PetscInt n, const PetscReal *xg, const PetscReal *mass, const PetscReal *rho, PetscInt self,
+                                      const PetscReal *xi, MpiCheckSums *s, int64_t *keys, PetscInt nkeys_cap)
 {
-  const PetscReal r2max = reach * reach;
-  PetscInt        mmax[HBSPH_MAX_DIM] = {0, 0, 0};
+  const PetscReal r2max        = reach * reach;
+  PetscInt mmax[HBSPH_MAX_DIM] = {0, 0, 0};
 
-  for (PetscInt k = 0; k < dim; k++) mmax[k] = periodic[k] ? (PetscInt)PetscCeilReal(reach / len[k]) + 1 : 0;
+  /* positions on periodic axes lie in [lo, hi), so |xi - xj| < L and |xi - xj + m L| < reach needs
+     |m| < 1 + reach / L, i.e. |m| <= ceil(reach / L) */
+  for (PetscInt k = 0; k < dim; k++) mmax[k] = periodic[k] ? (PetscInt)PetscCeilReal(reach / len[k]) : 0;
   s->rho = 0.0;
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) s->grad[k] = 0.0;
   s->grad_scale = 0.0;
@@ -86,7 +90,7 @@ static inline void MpiCheckBruteForce(PetscInt dim, const PetscReal len[], const
   if (self >= 0 && mass) s->rho += mass[self] * HbsphKernelW(kern, 0.0);
   for (PetscInt j = 0; j < n; j++) {
     /* per axis, the images within reach along that axis (a pair needs one on every axis) */
-    PetscInt  mlist[HBSPH_MAX_DIM][8], nm[HBSPH_MAX_DIM] = {1, 1, 1}, c[HBSPH_MAX_DIM], m[HBSPH_MAX_DIM] = {0, 0, 0};
+    PetscInt mlist[HBSPH_MAX_DIM][8], nm[HBSPH_MAX_DIM] = {1, 1, 1}, c[HBSPH_MAX_DIM], m[HBSPH_MAX_DIM] = {0, 0, 0};
     PetscBool any = PETSC_TRUE;
     for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) mlist[k][0] = 0;
     for (PetscInt k = 0; k < dim && any; k++) {

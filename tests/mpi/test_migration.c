@@ -13,7 +13,7 @@
        periodic image m: on every rank owning a cell adjacent to the image's cell, except j's owner for
        m = 0), each once, with its owner's data and position + image shift,
      - every owned particle's brute-force neighbours within reach (over all particles and images) are
-       present among the local owned + ghost particles, by gid and image. */
+       present among the local owned + ghost particles, by gid and image (every other round). */
 #include <hbsph/hbsph.h>
 #include <math.h>
 #include "mpi_check.h"
@@ -25,10 +25,22 @@ static const char *const ModeNames[] = {"periodic", "reflect", "clamp"};
 
 static PetscMPIInt rank_g, size_g;
 
-static inline PetscReal Mass(PetscInt g) { return 1.0 + g * 1e-3; }
-static inline PetscReal Rho(PetscInt g) { return 1000.0 + 0.5 * g; }
-static inline PetscReal Vel(PetscInt g, PetscInt k) { return PetscCosReal(0.37 * g + k); }
-static inline HbsphKind Kind(PetscInt g) { return g % 7 == 3 ? HBSPH_KIND_WALL : HBSPH_KIND_FLUID; }
+static inline PetscReal Mass(PetscInt g)
+{
+  return 1.0 + g * 1e-3;
+}
+static inline PetscReal Rho(PetscInt g)
+{
+  return 1000.0 + 0.5 * g;
+}
+static inline PetscReal Vel(PetscInt g, PetscInt k)
+{
+  return PetscCosReal(0.37 * g + k);
+}
+static inline HbsphKind Kind(PetscInt g)
+{
+  return g % 7 == 3 ? HBSPH_KIND_WALL : HBSPH_KIND_FLUID;
+}
 
 static void CellCoordsOf(const HbsphDomain *D, PetscInt c, PetscInt ic[])
 {
@@ -41,8 +53,8 @@ static void CellCoordsOf(const HbsphDomain *D, PetscInt c, PetscInt ic[])
 static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, PetscInt n, const PetscReal *xe, PetscInt *nkeys, int64_t **keys)
 {
   const PetscInt dim = D->dim;
-  PetscInt       cap = 1024, nk = 0, nimg = 1, nnb = 1;
-  PetscBool     *mine;
+  PetscInt cap = 1024, nk = 0, nimg = 1, nnb = 1;
+  PetscBool *mine;
 
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(cap, keys));
@@ -57,7 +69,7 @@ static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, PetscInt n, const Pet
     CellCoordsOf(D, HbsphDomainCellOf(D, &xe[j * dim]), ic);
     const PetscBool own_j = (PetscBool)(D->owner[HbsphDomainCellOf(D, &xe[j * dim])] == D->rank);
     for (PetscInt im = 0; im < nimg; im++) {
-      PetscInt  m[3] = {0, 0, 0}, t = im, base[3] = {0, 0, 0};
+      PetscInt m[3] = {0, 0, 0}, t = im, base[3] = {0, 0, 0};
       PetscBool valid = PETSC_TRUE, hit = PETSC_FALSE;
       for (PetscInt k = 0; k < dim; k++, t /= 3) {
         m[k] = t % 3 - 1;
@@ -66,7 +78,7 @@ static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, PetscInt n, const Pet
       }
       if (!valid || (own_j && !m[0] && !m[1] && !m[2])) continue;
       for (PetscInt o = 0; o < nnb && !hit; o++) {
-        PetscInt  c[3] = {0, 0, 0}, oo = o;
+        PetscInt c[3] = {0, 0, 0}, oo = o;
         PetscBool in = PETSC_TRUE;
         for (PetscInt k = 0; k < dim; k++, oo /= 3) {
           c[k] = base[k] + oo % 3 - 1;
@@ -93,8 +105,10 @@ static PetscBool HasKey(PetscInt n, const int64_t *keys, int64_t key)
   PetscInt lo = 0, hi = n;
   while (lo < hi) {
     const PetscInt mid = (lo + hi) / 2;
-    if (keys[mid] < key) lo = mid + 1;
-    else hi = mid;
+    if (keys[mid] < key)
+      lo = mid + 1;
+    else
+      hi = mid;
   }
   return (PetscBool)(lo < n && keys[lo] == key);
 }
@@ -106,14 +120,14 @@ typedef struct {
 static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphPartitionType ptype, PetscReal imbalance_tol, uint64_t seed, Summary *sum)
 {
   const PetscReal dx = 1.0, reach = 3.0 * dx; /* support 2h, h = 1.5 dx */
-  const PetscInt  nside = dim == 2 ? 40 : 12;
-  PetscReal       lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, *xe;
-  PetscBool       periodic[3] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE};
-  PetscInt        n = 1, *count, *gcount;
+  const PetscInt nside = dim == 2 ? 40 : 12;
+  PetscReal lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, *xe;
+  PetscBool periodic[3] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE};
+  PetscInt n            = 1, *count, *gcount;
   HbsphParticles *P;
-  HbsphDomain    *D;
-  const HbsphKernel kern = HbsphKernelCreate(dim, 1.5 * dx);
-  PetscInt64      ghosts_checked = 0, pairs_checked = 0;
+  HbsphDomain *D;
+  const HbsphKernel kern    = HbsphKernelCreate(dim, 1.5 * dx);
+  PetscInt64 ghosts_checked = 0, pairs_checked = 0;
 
   PetscFunctionBeginUser;
   for (PetscInt k = 0; k < dim; k++) {
@@ -125,7 +139,7 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
   PetscCall(PetscMalloc2(n, &count, n, &gcount));
   PetscCall(HbsphParticlesCreate(dim, &P));
   for (PetscInt g = 0; g < n; g++) {
-    PetscInt  t = g;
+    PetscInt t = g;
     PetscReal u[3];
     for (PetscInt k = 0; k < dim; k++, t /= nside) {
       xe[g * dim + k] = (t % nside + 0.5) * dx + 0.4 * dx * (2.0 * MpiCheckUniform(seed, (uint64_t)g, (uint64_t)k) - 1.0);
@@ -150,7 +164,8 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
           } else if (mode == MODE_REFLECT) {
             if (*x < lo[k]) *x = 2.0 * lo[k] - *x;
             if (*x > hi[k]) *x = 2.0 * hi[k] - *x;
-          } else *x = PetscMin(PetscMax(*x, lo[k]), hi[k]);
+          } else
+            *x = PetscMin(PetscMax(*x, lo[k]), hi[k]);
         }
       for (PetscInt i = 0; i < P->n_owned; i++) {
         const PetscInt g = (PetscInt)P->gid[i];
@@ -160,7 +175,8 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
           if (mode == MODE_REFLECT) {
             if (*x < lo[k]) *x = 2.0 * lo[k] - *x;
             if (*x > hi[k]) *x = 2.0 * hi[k] - *x;
-          } else if (mode == MODE_CLAMP) *x = PetscMin(PetscMax(*x, lo[k]), hi[k]);
+          } else if (mode == MODE_CLAMP)
+            *x = PetscMin(PetscMax(*x, lo[k]), hi[k]);
         }
       }
       PetscCall(HbsphDomainRebuild(D, P));
@@ -199,8 +215,8 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
       ghost_keys = loc_keys + P->n_owned;
       for (PetscInt i = 0; i < nloc; i++) {
         const PetscInt g = (PetscInt)P->gid[i];
-        PetscInt       m[3] = {0, 0, 0};
-        PetscBool      ok   = (PetscBool)(g >= 0 && g < n);
+        PetscInt m[3]    = {0, 0, 0};
+        PetscBool ok     = (PetscBool)(g >= 0 && g < n);
         if (ok && i >= P->n_owned) {
           ok = (PetscBool)(P->mass[i] == Mass(g) && P->rho[i] == Rho(g) && P->kind[i] == (PetscReal)Kind(g));
           for (PetscInt k = 0; k < dim; k++) {
@@ -219,13 +235,13 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
         MPI_CHECK(ndiff == 0, rank_g, "%dD %s round %" PetscInt_FMT ": %" PetscInt_FMT " ghosts differ from the expected (gid, image) set", (int)dim, ModeNames[mode], rnd, ndiff);
       }
       ghosts_checked += P->n_ghost;
-      /* brute-force neighbours within reach must all be local */
+      /* brute-force neighbours within reach must all be local (every other round: it is the O(N^2) part) */
       qsort(loc_keys, (size_t)nloc, sizeof(int64_t), MpiCheckCompareKeys);
       for (PetscInt q = 1; q < nloc; q++) MPI_CHECK(loc_keys[q] != loc_keys[q - 1], rank_g, "round %" PetscInt_FMT ": duplicate local (gid, image) key %lld", rnd, (long long)loc_keys[q]);
-      {
+      if (rnd % 2 == 0 || rnd == NROUNDS) {
         PetscInt64 nneeded = 0;
-        int64_t   *needed, *nb;
-        PetscInt   nbcap = 4096;
+        int64_t *needed, *nb;
+        PetscInt nbcap = 4096;
         PetscCall(PetscMalloc1(nbcap, &nb));
         PetscCall(PetscMalloc1(n * 27, &needed));
         for (PetscInt i = 0; i < P->n_owned; i++) {
@@ -258,8 +274,8 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
   {
     PetscInt64 loc[2] = {ghosts_checked, pairs_checked}, glob[2];
     PetscCallMPI(MPI_Allreduce(loc, glob, 2, MPIU_INT64, MPI_SUM, comm));
-    PetscCall(PetscPrintf(comm, "%dD %-8s %-5s tol %.2f: N %" PetscInt_FMT ", %d rounds, %" PetscInt_FMT " rebuilds, %" PetscInt_FMT " partitions (last imbalance %.3f), %" PetscInt64_FMT " ghosts and %" PetscInt64_FMT " brute-force pairs checked\n", (int)dim, ModeNames[mode], HbsphPartitionTypes[ptype], (double)imbalance_tol, n, NROUNDS, D->n_rebuilds, D->n_partitions,
-                          (double)D->last_imbalance, glob[0], glob[1]));
+    PetscCall(PetscPrintf(comm, "%dD %-8s %-5s tol %.2f: N %" PetscInt_FMT ", %d rounds, %" PetscInt_FMT " rebuilds, %" PetscInt_FMT " partitions (last imbalance %.3f), %" PetscInt64_FMT " ghosts and %" PetscInt64_FMT " brute-force pairs checked\n",
+                          (int)dim, ModeNames[mode], HbsphPartitionTypes[ptype], (double)imbalance_tol, n, NROUNDS, D->n_rebuilds, D->n_partitions, (double)D->last_imbalance, glob[0], glob[1]));
     sum->rebuilds += D->n_rebuilds;
     sum->repartitions += D->n_partitions - 1;
     sum->ghosts_checked += glob[0];
@@ -275,8 +291,8 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
 int main(int argc, char **argv)
 {
   MPI_Comm comm;
-  Summary  sum = {0};
-  int      failures;
+  Summary sum = {0};
+  int failures;
 
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
   comm = PETSC_COMM_WORLD;
@@ -289,7 +305,10 @@ int main(int argc, char **argv)
     PetscCall(RunCase(comm, dim, MODE_CLAMP, HBSPH_PARTITION_METIS, 1.2, 11 * (uint64_t)dim + 7, &sum));
   }
   PetscCall(MpiCheckGlobalFailures(comm, &failures));
-  PetscCall(PetscPrintf(comm, "Migration on %d rank(s): %" PetscInt64_FMT " rebuilds (%" PetscInt64_FMT " repartitions); ids, counts, carried data (exact), cell ownership checked every round; %" PetscInt64_FMT " ghosts matched the expected (gid, image) set, %" PetscInt64_FMT " brute-force neighbour pairs found locally; last-round ghosts %" PetscInt64_FMT " of which %" PetscInt64_FMT " within reach of an owned particle; %d failed checks: %s\n",
+  PetscCall(PetscPrintf(comm,
+                        "Migration on %d rank(s): %" PetscInt64_FMT " rebuilds (%" PetscInt64_FMT " repartitions); ids, counts, carried data (exact), cell ownership checked every round; %" PetscInt64_FMT
+                        " ghosts matched the expected (gid, image) set, %" PetscInt64_FMT " brute-force neighbour pairs found locally; last-round ghosts %" PetscInt64_FMT " of which %" PetscInt64_FMT
+                        " within reach of an owned particle; %d failed checks: %s\n",
                         size_g, sum.rebuilds, sum.repartitions, sum.ghosts_checked, sum.pairs_checked, sum.ghosts_total, sum.ghosts_needed, failures, failures ? "FAIL" : "PASS"));
   PetscCall(PetscFinalize());
   return failures ? 1 : 0;

@@ -15,6 +15,9 @@
    Geometries: (a) periodic box, (b) closed box, (c) periodic x (and z) with wall particles in y,
    (d) a periodic box 2.2-2.7 reach wide (one particle has several images among the ghosts),
    (e) a periodic axis only 1.5 reach long, so a pair interacts through two images at once.
+   Six extra particles per case sit exactly on a face, one rounding inside it, one period away or
+   beyond it (periodic axes: the rebuild must wrap them into [lo, hi), the reference wraps the same way;
+   closed axes: strays outside the box go to the edge cells).
    Each in 2D and 3D, perturbed lattice (up to 0.4 dx) and uniform random, reach = support and
    reach = 1.2 support, slab and METIS partitions. */
 #include <hbsph/hbsph.h>
@@ -22,13 +25,14 @@
 #include "mpi_check.h"
 
 #define TOL 1e-12
+#define NEDGE 6 /* extra particles on, just inside and beyond the faces of axis gid % dim */
 
 typedef struct {
   const char *name;
-  PetscReal   len_reach[HBSPH_MAX_DIM]; /* box length in units of reach (if > 0) */
-  PetscInt    len_dx[HBSPH_MAX_DIM];    /* else box length in units of dx */
-  PetscBool   periodic[HBSPH_MAX_DIM];
-  PetscBool   walls; /* particles within a support of a non-periodic y boundary are walls */
+  PetscReal len_reach[HBSPH_MAX_DIM]; /* box length in units of reach (if > 0) */
+  PetscInt len_dx[HBSPH_MAX_DIM];     /* else box length in units of dx */
+  PetscBool periodic[HBSPH_MAX_DIM];
+  PetscBool walls; /* particles within a support of a non-periodic y boundary are walls */
 } Geometry;
 
 typedef struct {
@@ -42,17 +46,17 @@ static PetscMPIInt rank_g, size_g;
 static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, PetscBool random, PetscReal skin_factor, HbsphPartitionType ptype, uint64_t seed, Summary *sum)
 {
   const PetscReal dx = 1.0, h = 1.5 * dx;
-  const HbsphKernel kern = HbsphKernelCreate(dim, h);
-  const PetscReal reach = kern.support * skin_factor;
-  PetscReal   len[HBSPH_MAX_DIM] = {1, 1, 1}, lo[HBSPH_MAX_DIM] = {0, 0, 0};
-  PetscInt    nlat[HBSPH_MAX_DIM] = {1, 1, 1}, n = 1;
-  PetscReal  *xg, *mass, *rho, *kind;
-  HbsphParticles  *P;
-  HbsphDomain     *D;
+  const HbsphKernel kern       = HbsphKernelCreate(dim, h);
+  const PetscReal reach        = kern.support * skin_factor;
+  PetscReal len[HBSPH_MAX_DIM] = {1, 1, 1}, lo[HBSPH_MAX_DIM] = {0, 0, 0};
+  PetscInt nlat[HBSPH_MAX_DIM] = {1, 1, 1}, n = 1;
+  PetscReal *xin, *xg, *mass, *rho, *kind;
+  HbsphParticles *P;
+  HbsphDomain *D;
   HbsphNeighbours *N;
-  PetscReal   err_rho = 0, err_grad = 0, err_halo = 0;
-  PetscInt    bad_count = 0, bad_keys = 0, nkcap = 4096;
-  int64_t    *keys_ref, *keys_got;
+  PetscReal err_rho = 0, err_grad = 0, err_halo = 0;
+  PetscInt bad_count = 0, bad_keys = 0, nkcap = 4096;
+  int64_t *keys_ref, *keys_got;
 
   PetscFunctionBeginUser;
   for (PetscInt k = 0; k < dim; k++) {
@@ -60,18 +64,35 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
     nlat[k] = PetscMax(1, (PetscInt)PetscFloorReal(len[k] / dx + 0.5));
     n *= nlat[k];
   }
-  PetscCall(PetscMalloc4(n * dim, &xg, n, &mass, n, &rho, n, &kind));
+  n += NEDGE;
+  PetscCall(PetscMalloc5(n * dim, &xin, n * dim, &xg, n, &mass, n, &rho, n, &kind));
   for (PetscInt g = 0; g < n; g++) {
     PetscInt ig = g;
     for (PetscInt k = 0; k < dim; k++) {
-      const PetscInt  i  = ig % nlat[k];
+      const PetscInt i   = ig % nlat[k];
       const PetscReal dk = len[k] / nlat[k], u = MpiCheckUniform(seed, (uint64_t)g, (uint64_t)k);
-      PetscReal       x  = random ? u * len[k] : (i + 0.5) * dk + 0.4 * dx * (2.0 * u - 1.0);
+      PetscReal x = random ? u * len[k] : (i + 0.5) * dk + 0.4 * dx * (2.0 * u - 1.0);
       ig /= nlat[k];
       if (geo->periodic[k]) {
         if (x < 0.0) x += len[k];
         if (x >= len[k]) x -= len[k];
-      } else x = PetscMin(PetscMax(x, 0.0), len[k] * (1.0 - 1e-15));
+      } else
+        x = PetscMin(PetscMax(x, 0.0), len[k] * (1.0 - 1e-15));
+      if (g >= n - NEDGE) x = u * len[k];
+      xin[g * dim + k] = x;
+    }
+    if (g >= n - NEDGE) { /* edge cases on one axis: on the faces, a rounding away from them, beyond them */
+      const PetscInt e = g - (n - NEDGE), a = e % dim;
+      const PetscReal L          = len[a];
+      const PetscReal per[NEDGE] = {L, 0.0, -1e-17, nextafter(L, 0.0), -L, L + 0.3 * dx}, closed[NEDGE] = {L, 0.0, nextafter(L, 0.0), L + 0.3 * dx, -0.3 * dx, 0.5 * L};
+      xin[g * dim + a] = geo->periodic[a] ? per[e] : closed[e];
+    }
+    for (PetscInt k = 0; k < dim; k++) { /* the reference position: wrapped as HbsphDomainRebuild wraps */
+      PetscReal x = xin[g * dim + k];
+      if (geo->periodic[k]) {
+        while (x < 0.0) x += len[k];
+        while (x >= len[k]) x -= len[k];
+      }
       xg[g * dim + k] = x;
     }
     mass[g] = PetscPowRealInt(dx, dim) * (1.0 + 0.2 * MpiCheckUniform(seed, (uint64_t)g, 10));
@@ -84,7 +105,7 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
     PetscReal u[HBSPH_MAX_DIM];
     if (g % size_g != rank_g) continue;
     for (PetscInt k = 0; k < dim; k++) u[k] = 0.5 * g + k;
-    PetscCall(HbsphParticlesAppend(P, &xg[g * dim], u, rho[g], mass[g], g, (HbsphKind)(PetscInt)kind[g]));
+    PetscCall(HbsphParticlesAppend(P, &xin[g * dim], u, rho[g], mass[g], g, (HbsphKind)(PetscInt)kind[g]));
   }
   PetscCall(HbsphDomainCreate(comm, dim, lo, len, geo->periodic, reach, &D));
   D->ptype = ptype;
@@ -112,19 +133,19 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
   /* (i)-(iii) against the brute force */
   PetscCall(PetscMalloc2(nkcap, &keys_ref, nkcap, &keys_got));
   for (PetscInt i = 0; i < P->n_owned; i++) {
-    const PetscInt   gi = (PetscInt)P->gid[i];
+    const PetscInt gi   = (PetscInt)P->gid[i];
     const PetscReal *xi = &P->x[i * dim];
-    MpiCheckSums     ref;
-    PetscReal        rho_i = P->mass[i] * HbsphKernelW(&kern, 0.0), grad[HBSPH_MAX_DIM] = {0, 0, 0};
-    PetscInt         nsup = 0, nlist = N->offset[i + 1] - N->offset[i];
+    MpiCheckSums ref;
+    PetscReal rho_i = P->mass[i] * HbsphKernelW(&kern, 0.0), grad[HBSPH_MAX_DIM] = {0, 0, 0};
+    PetscInt nsup = 0, nlist = N->offset[i + 1] - N->offset[i];
 
     for (PetscInt k = 0; k < dim; k++) MPI_CHECK(xi[k] == xg[gi * dim + k], rank_g, "%s: owned gid %" PetscInt_FMT " moved", geo->name, gi);
     MpiCheckBruteForce(dim, len, geo->periodic, &kern, reach, n, xg, mass, rho, gi, &xg[gi * dim], &ref, keys_ref, nkcap);
     for (PetscInt q = N->offset[i]; q < N->offset[i + 1]; q++) {
-      const PetscInt   j  = N->idx[q];
-      const PetscReal *xj = &P->x[j * dim];
-      PetscReal        r2 = 0.0, r;
-      PetscInt         m[HBSPH_MAX_DIM] = {0, 0, 0};
+      const PetscInt j          = N->idx[q];
+      const PetscReal *xj       = &P->x[j * dim];
+      PetscReal r2              = 0.0, r;
+      PetscInt m[HBSPH_MAX_DIM] = {0, 0, 0};
       for (PetscInt k = 0; k < dim; k++) {
         r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
         m[k] = (PetscInt)round((xj[k] - xg[(PetscInt)P->gid[j] * dim + k]) / len[k]);
@@ -173,8 +194,8 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
     for (PetscInt i = 0; i < nl; i++) {
       const PetscBool own = (PetscBool)(i < P->n_owned);
       const PetscReal g   = P->gid[i];
-      P->p[i]   = own ? 3.0 * g + 0.25 : -1.0;
-      P->row[i] = own ? (PetscInt)(7 * g + 1) : -1;
+      P->p[i]             = own ? 3.0 * g + 0.25 : -1.0;
+      P->row[i]           = own ? (PetscInt)(7 * g + 1) : -1;
       for (PetscInt k = 0; k < dim; k++) {
         P->acc[i * dim + k] = own ? g * (k + 1) - 0.5 : -1.0;
         if (own) P->x[i * dim + k] += 1e-3 * dx * (k + 1) * MpiCheckUniform(seed + 1, (uint64_t)g, (uint64_t)k);
@@ -186,7 +207,7 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
     PetscCall(HbsphHaloUpdatePositions(D, P));
     for (PetscInt i = P->n_owned; i < nl; i++) {
       const PetscReal g = P->gid[i];
-      const PetscInt  gi = (PetscInt)g;
+      const PetscInt gi = (PetscInt)g;
       MPI_CHECK(P->p[i] == 3.0 * g + 0.25 && P->row[i] == (PetscInt)(7 * g + 1), rank_g, "%s: ghost of gid %" PetscInt_FMT " not refreshed (p %g, row %" PetscInt_FMT ")", geo->name, gi, (double)P->p[i], P->row[i]);
       for (PetscInt k = 0; k < dim; k++) {
         const PetscReal want = xg[gi * dim + k] + 1e-3 * dx * (k + 1) * MpiCheckUniform(seed + 1, (uint64_t)g, (uint64_t)k) + P->shift[i * dim + k];
@@ -198,13 +219,15 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
   }
 
   {
-    PetscReal  loc[3] = {err_rho, err_grad, err_halo}, glob[3];
+    PetscReal loc[3] = {err_rho, err_grad, err_halo}, glob[3];
     PetscInt64 li[4] = {bad_count, bad_keys, P->n_owned, P->n_ghost}, gi[4];
     PetscCallMPI(MPI_Allreduce(loc, glob, 3, MPIU_REAL, MPI_MAX, comm));
     PetscCallMPI(MPI_Allreduce(li, gi, 4, MPIU_INT64, MPI_SUM, comm));
     MPI_CHECK(gi[2] == n, rank_g, "%s: %" PetscInt64_FMT " particles owned in total, expected %" PetscInt_FMT, geo->name, gi[2], n);
-    PetscCall(PetscPrintf(comm, "%dD %-22s %-7s reach %.1f*supp %-5s N %6" PetscInt_FMT " ghosts %6" PetscInt64_FMT " cells %" PetscInt_FMT "x%" PetscInt_FMT "x%" PetscInt_FMT ": rel.err rho %.2e grad %.2e halo-x %.2e, count/pair mismatches %" PetscInt64_FMT "/%" PetscInt64_FMT "\n", (int)dim, geo->name,
-                          random ? "random" : "lattice", (double)skin_factor, HbsphPartitionTypes[ptype], n, gi[3], D->ncell[0], D->ncell[1], D->ncell[2], (double)glob[0], (double)glob[1], (double)glob[2], gi[0], gi[1]));
+    PetscCall(PetscPrintf(comm,
+                          "%dD %-22s %-7s reach %.1f*supp %-5s N %6" PetscInt_FMT " ghosts %6" PetscInt64_FMT " cells %" PetscInt_FMT "x%" PetscInt_FMT "x%" PetscInt_FMT
+                          ": rel.err rho %.2e grad %.2e halo-x %.2e, count/pair mismatches %" PetscInt64_FMT "/%" PetscInt64_FMT "\n",
+                          (int)dim, geo->name, random ? "random" : "lattice", (double)skin_factor, HbsphPartitionTypes[ptype], n, gi[3], D->ncell[0], D->ncell[1], D->ncell[2], (double)glob[0], (double)glob[1], (double)glob[2], gi[0], gi[1]));
     sum->rho  = PetscMax(sum->rho, glob[0]);
     sum->grad = PetscMax(sum->grad, glob[1]);
     sum->halo = PetscMax(sum->halo, glob[2]);
@@ -216,22 +239,22 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, const Geometry *geo, 
   PetscCall(HbsphNeighboursDestroy(&N));
   PetscCall(HbsphDomainDestroy(&D));
   PetscCall(HbsphParticlesDestroy(&P));
-  PetscCall(PetscFree4(xg, mass, rho, kind));
+  PetscCall(PetscFree5(xin, xg, mass, rho, kind));
   PetscFunctionReturn(0);
 }
 
 int main(int argc, char **argv)
 {
   MPI_Comm comm;
-  Summary  sum = {0};
-  int      failures;
+  Summary sum = {0};
+  int failures;
   /* 2D: 40 x 40 (x 12 in 3D) dx boxes, ~1600-1700 particles; reach = 3 dx or 3.6 dx. */
   const Geometry geos[] = {
-    {"(a) periodic", {0, 0, 0}, {40, 40, 12}, {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE}, PETSC_FALSE},
-    {"(b) closed", {0, 0, 0}, {40, 40, 12}, {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE}, PETSC_FALSE},
-    {"(c) periodic-x walls-y", {0, 0, 0}, {40, 40, 12}, {PETSC_TRUE, PETSC_FALSE, PETSC_TRUE}, PETSC_TRUE},
-    {"(d) narrow periodic", {2.5, 2.2, 2.7}, {0, 0, 0}, {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE}, PETSC_FALSE},
-    {"(e) 1.5-reach periodic", {1.5, 0, 0}, {0, 40, 12}, {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE}, PETSC_FALSE},
+      {"(a) periodic", {0, 0, 0}, {40, 40, 12}, {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE}, PETSC_FALSE},
+      {"(b) closed", {0, 0, 0}, {40, 40, 12}, {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE}, PETSC_FALSE},
+      {"(c) periodic-x walls-y", {0, 0, 0}, {40, 40, 12}, {PETSC_TRUE, PETSC_FALSE, PETSC_TRUE}, PETSC_TRUE},
+      {"(d) narrow periodic", {2.5, 2.2, 2.7}, {0, 0, 0}, {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE}, PETSC_FALSE},
+      {"(e) 1.5-reach periodic", {1.5, 0, 0}, {0, 40, 12}, {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE}, PETSC_FALSE},
   };
   Geometry g3[sizeof(geos) / sizeof(geos[0])];
 
@@ -254,8 +277,10 @@ int main(int argc, char **argv)
             PetscCall(RunCase(comm, dim, dim == 2 ? &geos[c] : &g3[c], (PetscBool)random, s ? 1.2 : 1.0, pt ? HBSPH_PARTITION_METIS : HBSPH_PARTITION_SLAB, seed, &sum));
           }
   PetscCall(MpiCheckGlobalFailures(comm, &failures));
-  PetscCall(PetscPrintf(comm, "Neighbours on %d rank(s): %" PetscInt64_FMT " cases, %" PetscInt64_FMT " particles checked; max rel. error density %.3e, gradient sum %.3e, refreshed ghost position %.3e (tol %.0e); %" PetscInt64_FMT " count and %" PetscInt64_FMT " pair-set mismatches; %d failed checks: %s\n", size_g, sum.n_cases, sum.n_particles_checked, (double)sum.rho,
-                        (double)sum.grad, (double)sum.halo, TOL, sum.count_mismatch, sum.key_mismatch, failures, failures ? "FAIL" : "PASS"));
+  PetscCall(PetscPrintf(comm,
+                        "Neighbours on %d rank(s): %" PetscInt64_FMT " cases, %" PetscInt64_FMT " particles checked; max rel. error density %.3e, gradient sum %.3e, refreshed ghost position %.3e (tol %.0e); %" PetscInt64_FMT
+                        " count and %" PetscInt64_FMT " pair-set mismatches; %d failed checks: %s\n",
+                        size_g, sum.n_cases, sum.n_particles_checked, (double)sum.rho, (double)sum.grad, (double)sum.halo, TOL, sum.count_mismatch, sum.key_mismatch, failures, failures ? "FAIL" : "PASS"));
   PetscCall(PetscFinalize());
   return failures ? 1 : 0;
 }

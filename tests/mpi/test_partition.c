@@ -21,7 +21,7 @@
 
 #define NPART 8000
 #define NCELL 28 /* cells per axis: ~10 particles per cell on average */
-#define TOL   1e-12
+#define TOL 1e-12
 
 static PetscMPIInt rank_g, size_g;
 
@@ -47,24 +47,24 @@ static PetscErrorCode PredictedImbalance(HbsphDomain *D, HbsphParticles *P, Pets
 static PetscErrorCode CheckDensity(HbsphDomain *D, HbsphParticles *P, const HbsphKernel *kern, PetscInt n, const PetscReal *xg, const PetscReal *mass, const PetscReal *rho, const char *what, PetscReal *err)
 {
   HbsphNeighbours *N;
-  PetscReal        e = 0.0;
+  PetscReal e = 0.0;
 
   PetscFunctionBeginUser;
   PetscCall(HbsphNeighboursCreate(D->reach, &N));
   PetscCall(HbsphNeighboursBuild(N, P));
   for (PetscInt i = 0; i < P->n_owned; i++) {
     const PetscInt g = (PetscInt)P->gid[i];
-    PetscReal      r = P->mass[i] * HbsphKernelW(kern, 0.0);
-    MpiCheckSums   s;
+    PetscReal r      = P->mass[i] * HbsphKernelW(kern, 0.0);
+    MpiCheckSums s;
     for (PetscInt q = N->offset[i]; q < N->offset[i + 1]; q++) {
       const PetscInt j = N->idx[q];
-      PetscReal      r2 = 0.0;
+      PetscReal r2     = 0.0;
       for (PetscInt k = 0; k < P->dim; k++) r2 += (P->x[i * P->dim + k] - P->x[j * P->dim + k]) * (P->x[i * P->dim + k] - P->x[j * P->dim + k]);
       r += P->mass[j] * HbsphKernelW(kern, PetscSqrtReal(r2));
     }
     MpiCheckBruteForce(P->dim, D->len, D->periodic, kern, D->reach, n, xg, mass, rho, g, &P->x[i * P->dim], &s, NULL, 0);
     const PetscReal ei = PetscAbsReal(r - s.rho) / PetscAbsReal(s.rho);
-    e = PetscMax(e, ei);
+    e                  = PetscMax(e, ei);
     MPI_CHECK(ei <= TOL, rank_g, "%s: density of gid %" PetscInt_FMT ": %.17g, brute force %.17g", what, g, (double)r, (double)s.rho);
   }
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &e, 1, MPIU_REAL, MPI_MAX, D->comm));
@@ -92,17 +92,35 @@ static PetscErrorCode MaxColumnAndCell(HbsphDomain *D, PetscInt n, const PetscRe
   PetscFunctionReturn(0);
 }
 
+/* Move t of the unit box, an involution: 0 x -> 1-x, 1 y -> 1-y, 2 both, 3 (x, y) -> (y, x). Owned particles
+   and the reference set undergo the same operations, so they stay bitwise equal. (1 - x may be 1 = hi,
+   which the closed box's cell map clamps into the edge cells.) */
+static void Move(PetscInt t, PetscInt n, PetscReal *x)
+{
+  for (PetscInt i = 0; i < n; i++) {
+    PetscReal *y = &x[2 * i], y0 = y[0], y1 = y[1];
+    if (t == 0 || t == 2) y0 = 1.0 - y[0];
+    if (t == 1 || t == 2) y1 = 1.0 - y[1];
+    if (t == 3) {
+      y0 = y[1];
+      y1 = y[0];
+    }
+    y[0] = y0;
+    y[1] = y1;
+  }
+}
+
 static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, PetscReal *err_rho)
 {
-  const PetscInt  dim = 2, n = NPART;
+  const PetscInt dim = 2, n = NPART;
   const PetscReal lo[2] = {0, 0}, hi[2] = {1, 1}, reach = 1.0 / NCELL;
   const PetscBool periodic[2] = {PETSC_FALSE, PETSC_FALSE};
-  const HbsphKernel kern = HbsphKernelCreate(dim, 0.5 * reach);
-  PetscReal      *xg, *mass, *rho, imb, bound, limit;
-  PetscInt        maxcol = 0, maxcell = 0;
+  const HbsphKernel kern      = HbsphKernelCreate(dim, 0.5 * reach);
+  PetscReal *xg, *mass, *rho, imb, bound, limit;
+  PetscInt maxcol = 0, maxcell = 0;
   HbsphParticles *P;
-  HbsphDomain    *D;
-  char            what[64];
+  HbsphDomain *D;
+  char what[64];
 
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc3(n * dim, &xg, n, &mass, n, &rho));
@@ -134,7 +152,9 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
     limit = 1.1;
   }
   if (size_g == 1) bound = limit = 1.0;
-  PetscCall(PetscPrintf(comm, "%-5s: %" PetscInt_FMT " particles, 80%% in 25%% of the box, %" PetscInt_FMT "x%" PetscInt_FMT " cells (mean %.1f, max %" PetscInt_FMT " per cell; max column %" PetscInt_FMT "), imbalance %.4f (bound %.4f, limit %.2f)\n", HbsphPartitionTypes[ptype], n, D->ncell[0], D->ncell[1], (double)n / D->ncells, maxcell, maxcol, (double)imb, (double)bound, (double)limit));
+  PetscCall(PetscPrintf(comm,
+                        "%-5s: %" PetscInt_FMT " particles, 80%% in 25%% of the box, %" PetscInt_FMT "x%" PetscInt_FMT " cells (mean %.1f, max %" PetscInt_FMT " per cell; max column %" PetscInt_FMT "), imbalance %.4f (bound %.4f, limit %.2f)\n",
+                        HbsphPartitionTypes[ptype], n, D->ncell[0], D->ncell[1], (double)n / D->ncells, maxcell, maxcol, (double)imb, (double)bound, (double)limit));
   MPI_CHECK(imb <= bound + 1e-12 && imb <= limit + 1e-12, rank_g, "%s partition: imbalance %.4f exceeds bound %.4f / limit %.2f", HbsphPartitionTypes[ptype], (double)imb, (double)bound, (double)limit);
   MPI_CHECK(D->n_partitions == 1, rank_g, "%" PetscInt_FMT " partitions after the first rebuild", D->n_partitions);
   PetscCall(PetscSNPrintf(what, sizeof(what), "%s initial", HbsphPartitionTypes[ptype]));
@@ -143,59 +163,27 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
   /* the trigger: the first reflection that would unbalance the current map beyond the tolerance */
   {
     const char *const names[] = {"x -> 1-x", "y -> 1-y", "(x, y) -> (1-x, 1-y)", "(x, y) -> (y, x)"};
-    PetscReal         pred = 1.0, imb_after;
-    PetscInt          t, nparts_before = D->n_partitions;
+    PetscReal pred            = 1.0, imb_after;
+    PetscInt t, nparts_before = D->n_partitions;
     for (t = 0; t < 4; t++) {
-      for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) {
-        PetscReal *x = &P->x[i * dim], y0 = x[0], y1 = x[1];
-        /* apply transform t (the reflections are involutions: undo by applying again) */
-        if (t == 0 || t == 2) y0 = 1.0 - x[0];
-        if (t == 1 || t == 2) y1 = 1.0 - x[1];
-        if (t == 3) {
-          y0 = x[1];
-          y1 = x[0];
-        }
-        x[0] = PetscMin(y0, 1.0 - 1e-15);
-        x[1] = PetscMin(y1, 1.0 - 1e-15);
-      }
-      for (PetscInt g = 0; g < n; g++) {
-        PetscReal *x = &xg[g * dim], y0 = x[0], y1 = x[1];
-        if (t == 0 || t == 2) y0 = 1.0 - x[0];
-        if (t == 1 || t == 2) y1 = 1.0 - x[1];
-        if (t == 3) {
-          y0 = x[1];
-          y1 = x[0];
-        }
-        x[0] = PetscMin(y0, 1.0 - 1e-15);
-        x[1] = PetscMin(y1, 1.0 - 1e-15);
-      }
+      Move(t, P->n_owned, P->x);
+      Move(t, n, xg);
       PetscCall(PredictedImbalance(D, P, &pred));
       if (size_g == 1 || pred > D->imbalance_tol + 0.05) break;
-      /* undo */
-      for (PetscInt pass = 0; pass < 2; pass++) {
-        PetscReal *base = pass ? xg : P->x;
-        PetscInt   cnt  = pass ? n : P->n_owned + P->n_ghost;
-        for (PetscInt i = 0; i < cnt; i++) {
-          PetscReal *x = &base[i * dim], y0 = x[0], y1 = x[1];
-          if (t == 0 || t == 2) y0 = 1.0 - x[0];
-          if (t == 1 || t == 2) y1 = 1.0 - x[1];
-          if (t == 3) {
-            y0 = x[1];
-            y1 = x[0];
-          }
-          x[0] = y0;
-          x[1] = y1;
-        }
-      }
+      Move(t, P->n_owned, P->x); /* undo: every move is an involution */
+      Move(t, n, xg);
     }
     MPI_CHECK(t < 4, rank_g, "%s: no move unbalances the map (test set-up)", HbsphPartitionTypes[ptype]);
     PetscCall(HbsphDomainRebuild(D, P));
     PetscCall(HbsphDomainImbalance(D, P, &imb_after));
-    PetscCall(PetscPrintf(comm, "%-5s: moved %s: imbalance under the old map would be %.4f (tol %.2f); after rebuild %" PetscInt_FMT " -> %" PetscInt_FMT " partitions, imbalance %.4f\n", HbsphPartitionTypes[ptype], names[PetscMin(t, 3)], (double)pred, (double)D->imbalance_tol, nparts_before, D->n_partitions, (double)imb_after));
+    PetscCall(PetscPrintf(comm, "%-5s: moved %s: imbalance under the old map would be %.4f (tol %.2f); after rebuild %" PetscInt_FMT " -> %" PetscInt_FMT " partitions, imbalance %.4f\n", HbsphPartitionTypes[ptype], names[PetscMin(t, 3)],
+                          (double)pred, (double)D->imbalance_tol, nparts_before, D->n_partitions, (double)imb_after));
     if (size_g > 1) {
-      MPI_CHECK(D->n_partitions == nparts_before + 1, rank_g, "%s: the rebuild after the move did not repartition (%" PetscInt_FMT " -> %" PetscInt_FMT " partitions) although the load under the old map was %.4f > tol %.2f", HbsphPartitionTypes[ptype], nparts_before, D->n_partitions, (double)pred, (double)D->imbalance_tol);
+      MPI_CHECK(D->n_partitions == nparts_before + 1, rank_g, "%s: the rebuild after the move did not repartition (%" PetscInt_FMT " -> %" PetscInt_FMT " partitions) although the load under the old map was %.4f > tol %.2f",
+                HbsphPartitionTypes[ptype], nparts_before, D->n_partitions, (double)pred, (double)D->imbalance_tol);
       MPI_CHECK(imb_after <= D->imbalance_tol && imb_after <= limit + 1e-12, rank_g, "%s: imbalance %.4f after the triggered repartition (tol %.2f, limit %.2f)", HbsphPartitionTypes[ptype], (double)imb_after, (double)D->imbalance_tol, (double)limit);
-    } else MPI_CHECK(D->n_partitions == 1 && imb_after == 1.0, rank_g, "1 rank: %" PetscInt_FMT " partitions, imbalance %g", D->n_partitions, (double)imb_after);
+    } else
+      MPI_CHECK(D->n_partitions == 1 && imb_after == 1.0, rank_g, "1 rank: %" PetscInt_FMT " partitions, imbalance %g", D->n_partitions, (double)imb_after);
     PetscCall(PetscSNPrintf(what, sizeof(what), "%s after the move", HbsphPartitionTypes[ptype]));
     PetscCall(CheckDensity(D, P, &kern, n, xg, mass, rho, what, err_rho));
     /* a second rebuild without motion must not repartition again */
@@ -210,9 +198,9 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
 
 int main(int argc, char **argv)
 {
-  MPI_Comm     comm;
-  PetscReal    err_rho = 0.0;
-  int          failures;
+  MPI_Comm comm;
+  PetscReal err_rho = 0.0;
+  int failures;
   HbsphDomain *D;
   const PetscReal lo[2] = {0, 0}, hi[2] = {1, 1};
   const PetscBool periodic[2] = {PETSC_TRUE, PETSC_FALSE};

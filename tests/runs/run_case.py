@@ -71,6 +71,8 @@ def main():
                 s = json.load(f)
             if s.get("status") != "failed":
                 failures.append(f"summary.json status is {s.get('status')!r}, expected 'failed'")
+            if not any(n.startswith("checkpoint_") and n.endswith(".h5") for n in os.listdir(a.out)):
+                failures.append("no checkpoint of the last good state was written")
         except OSError as e:
             failures.append(f"no summary.json of the last good state: {e}")
     else:

@@ -13,10 +13,10 @@ function(hbsph_run_test name ranks)
   add_test(NAME ${name} COMMAND ${HBSPH_RUN} --ranks ${ranks} --out ${HBSPH_RUN_OUT}/${name} ${T_CHECKS} -- ${T_ARGS})
   set_tests_properties(${name} PROPERTIES LABELS run TIMEOUT 900 PROCESSORS ${ranks} ENVIRONMENT "${HBSPH_RUN_ENV}")
   if(T_FIXTURES_SETUP)
-    set_tests_properties(${name} PROPERTIES FIXTURES_SETUP ${T_FIXTURES_SETUP})
+    set_tests_properties(${name} PROPERTIES FIXTURES_SETUP "${T_FIXTURES_SETUP}")
   endif()
   if(T_FIXTURES_REQUIRED)
-    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED ${T_FIXTURES_REQUIRED})
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED "${T_FIXTURES_REQUIRED}")
   endif()
 endfunction()
 
@@ -68,3 +68,28 @@ set_tests_properties(bad_output_dir PROPERTIES LABELS run TIMEOUT 120 PROCESSORS
 add_test(NAME bad_output_exists COMMAND ${HBSPH_RUN} --ranks 2 --keep-out --out ${HBSPH_RUN_OUT}/run_ranks1_ny11
   "--fail=already holds the results of an earlier run" -- ${BENCH} -ny 11 -max_steps 5)
 set_tests_properties(bad_output_exists PROPERTIES LABELS run TIMEOUT 120 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}" FIXTURES_REQUIRED ranks1)
+
+# Divergence: a deliberately unstable fixed time step is caught, named, and the last good state kept.
+hbsph_run_test(run_diverges 2 CHECKS "--diverge=diverged.*(non-finite|density|crossed a wall)"
+  ARGS ${BENCH} -ny 11 -rheology newtonian -viscous_scheme explicit -dt 0.05 -t_final 5)
+
+# Restart: 2N steps equal N steps, checkpoint, restart, N steps, bitwise on the same ranks.
+hbsph_run_test(restart_straight 2 ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 FIXTURES_SETUP restart_a)
+hbsph_run_test(restart_first_half 2 ARGS ${BENCH} -ny 11 -max_steps 30 -checkpoint_interval 30 FIXTURES_SETUP restart_b)
+hbsph_run_test(restart_second_half 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/restart_straight 0
+  --same-key ${HBSPH_RUN_OUT}/restart_straight snes_iterations --same-key ${HBSPH_RUN_OUT}/restart_straight ksp_iterations
+  ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 -restart ${HBSPH_RUN_OUT}/restart_first_half/checkpoint_00000030.h5
+  FIXTURES_REQUIRED "restart_a;restart_b")
+
+# A kill during a write leaves every checkpoint under its final name complete, and the newest restarts.
+add_test(NAME kill_during_write COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/kill_during_write.py --hbsph $<TARGET_FILE:hbsph>
+  --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}" --out ${HBSPH_RUN_OUT}/kill_during_write -- ${BENCH} -ny 11 -max_steps 100000)
+set_tests_properties(kill_during_write PROPERTIES LABELS run TIMEOUT 300 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
+
+# valgrind: no leak or invalid access of hbsph's own on a short run (explicit and implicit paths).
+foreach(scheme explicit implicit)
+  add_test(NAME valgrind_${scheme} COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/valgrind_leaks.py --hbsph $<TARGET_FILE:hbsph>
+    --out ${HBSPH_RUN_OUT}/valgrind_${scheme} -- ${BENCH} -ny 11 -max_steps 8 -viscous_scheme ${scheme} -checkpoint_interval 4)
+  set_tests_properties(valgrind_${scheme} PROPERTIES LABELS memcheck TIMEOUT 600 ENVIRONMENT "${HBSPH_RUN_ENV}")
+endforeach()
+hbsph_run_test(bad_lx 2 CHECKS "--fail=Periodic extent .* is shorter than the interaction reach" ARGS ${BENCH} -ny 11 -lx 0.05)

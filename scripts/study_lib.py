@@ -1,0 +1,341 @@
+"""Pure helpers of the hbsph studies (scripts/study.py, scripts/bench_phases.sh): reading what a run
+writes (summary.json, profile.csv, error_history.csv, the progress lines on stdout, PETSc's -log_view
+event table), the exact Poiseuille profile of PHYSICS.md, convergence-order fits and the
+work-precision interpolation. No numbers of results live here: everything is computed from runs.
+
+Tested by tests/study/test_study.py. Only the standard library and numpy.
+"""
+import csv
+import json
+import math
+import os
+import re
+
+# ----------------------------------------------------------------------------------------------------
+# Reading a run's files
+
+
+def read_summary(path):
+    """summary.json of a run (a file or the run's directory) as a dict; None if it is missing or
+    truncated (a run killed before it wrote its report)."""
+    if os.path.isdir(path):
+        path = os.path.join(path, "summary.json")
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def read_csv_columns(path):
+    """A CSV file with a header row as {column: list of floats} (empty values and 'nan' become nan)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return {}
+    header = [h.strip() for h in rows[0]]
+    cols = {h: [] for h in header}
+    for r in rows[1:]:
+        if not r or all(not v.strip() for v in r):
+            continue
+        if len(r) != len(header):
+            raise ValueError(f"{path}: row of {len(r)} values under a header of {len(header)}")
+        for h, v in zip(header, r):
+            v = v.strip()
+            cols[h].append(float(v) if v and v.lower() not in ("null", "none") else float("nan"))
+    return cols
+
+
+def read_profile(path):
+    """profile.csv (one row per fluid particle) as {column: numpy array}."""
+    import numpy as np
+    if os.path.isdir(path):
+        path = os.path.join(path, "profile.csv")
+    return {k: np.asarray(v, dtype=float) for k, v in read_csv_columns(path).items()}
+
+
+def read_error_history(path):
+    """error_history.csv (wall_seconds,t,err_l2_rel) as three lists."""
+    if os.path.isdir(path):
+        path = os.path.join(path, "error_history.csv")
+    c = read_csv_columns(path)
+    return c["wall_seconds"], c["t"], c["err_l2_rel"]
+
+
+_PROGRESS = re.compile(
+    r"^step\s+(?P<step>\d+)\s+t\s+(?P<t>\S+)\s+dt\s+(?P<dt>\S+)\s+wall\s+(?P<wall>\S+)\s+s\s+steps/s\s+(?P<sps>\S+)"
+    r"\s+err_l2\s+(?P<err>\S+)(?:\s+rate\s+(?P<rate>\S+))?(?:\s+snes/step\s+(?P<snes>\S+)\s+ksp/step\s+(?P<ksp>\S+))?")
+
+
+def parse_progress(text):
+    """The progress lines hbsph prints on stdout ('step N  t ..  dt ..  wall .. s  steps/s ..  err_l2 ..
+    rate .. [snes/step .. ksp/step ..]') as a list of dicts. This is how a run that was stopped by a
+    timeout (and so wrote no report) is still read: its error against wall time up to the stop."""
+    out = []
+    for line in text.splitlines():
+        m = _PROGRESS.match(line.strip())
+        if not m:
+            continue
+        g = m.groupdict()
+
+        def num(key):
+            v = g.get(key)
+            if v is None or v == "n/a":
+                return None
+            try:
+                return float(v)
+            except ValueError:
+                return None
+        out.append({"step": int(g["step"]), "t": num("t"), "dt": num("dt"), "wall": num("wall"),
+                    "steps_per_s": num("sps"), "err_l2": num("err"), "rate": num("rate"),
+                    "snes_per_step": num("snes"), "ksp_per_step": num("ksp")})
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------
+# PETSc -log_view
+
+_EVENT_ROW = re.compile(
+    r"^(?P<name>\S+)\s+(?P<count>\d+)\s+(?P<count_ratio>[\d.]+)\s+(?P<time>[\d.eE+-]+)\s+(?P<time_ratio>[\d.eE+-]+)"
+    r"\s+(?P<flop>[\d.eE+-]+)\s+(?P<flop_ratio>[\d.eE+-]+)\s+(?P<mess>[\d.eE+-]+)\s+(?P<avglen>[\d.eE+-]+)"
+    r"\s+(?P<reduct>[\d.eE+-]+)\s+(?P<gT>\d+)\s+(?P<gF>\d+)\s+(?P<gM>\d+)\s+(?P<gL>\d+)\s+(?P<gR>\d+)"
+    r"\s+(?P<sT>\d+)\s+(?P<sF>\d+)\s+(?P<sM>\d+)\s+(?P<sL>\d+)\s+(?P<sR>\d+)\s+(?P<mflops>\d+)\s*$")
+_STAGE_HDR = re.compile(r"^--- Event Stage (\d+): (.+?)\s*$")
+_STAGE_SUM = re.compile(r"^\s*(\d+):\s+(.+?):\s+([\d.eE+-]+)\s+([\d.]+)%")
+_TOTAL_TIME = re.compile(r"^Time \(sec\):\s+([\d.eE+-]+)")
+
+
+def parse_log_view(text):
+    """PETSc's -log_view report (ASCII) as a dict:
+      total_time: the 'Time (sec):' max over ranks
+      stages: {stage name: time}   (from 'Summary of Stages')
+      events: {stage name: {event: {count, time, time_ratio, flop, mess, reduct, pct_stage}}}
+    Event times are maxima over ranks and inclusive (a nested event's time is also in its parent's)."""
+    res = {"total_time": None, "stages": {}, "events": {}}
+    stage = None
+    in_stage_summary = False
+    for line in text.splitlines():
+        m = _TOTAL_TIME.match(line)
+        if m and res["total_time"] is None:
+            res["total_time"] = float(m.group(1))
+            continue
+        if line.startswith("Summary of Stages"):
+            in_stage_summary = True
+            continue
+        if in_stage_summary:
+            m = _STAGE_SUM.match(line)
+            if m:
+                res["stages"][m.group(2).strip()] = float(m.group(3))
+                continue
+            if line.strip().startswith("Avg") or not line.strip():
+                continue
+            in_stage_summary = False
+        m = _STAGE_HDR.match(line.strip())
+        if m:
+            stage = m.group(2)
+            res["events"].setdefault(stage, {})
+            continue
+        if line.startswith("Object Type"):
+            stage = None
+            continue
+        if stage is None:
+            continue
+        m = _EVENT_ROW.match(line)
+        if m:
+            g = m.groupdict()
+            res["events"][stage][g["name"]] = {
+                "count": int(g["count"]), "time": float(g["time"]), "time_ratio": float(g["time_ratio"]),
+                "flop": float(g["flop"]), "mess": float(g["mess"]), "reduct": float(g["reduct"]),
+                "pct_stage": int(g["sT"])}
+    return res
+
+
+def event_times(log, events, stages=None):
+    """{event: time summed over the given stages (all stages if None)} for the named events (0 if absent)."""
+    out = {}
+    for e in events:
+        tot = 0.0
+        for st, evs in log["events"].items():
+            if stages is not None and st not in stages:
+                continue
+            if e in evs:
+                tot += evs[e]["time"]
+        out[e] = tot
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------
+# The exact steady profile (PHYSICS.md, "The benchmark")
+
+
+def exact_params(rheology, k, n, tau0):
+    """(k, n, tau0) of the ideal model the run's rheology stands for, as the scene's exact solution does."""
+    if rheology == "newtonian":
+        return k, 1.0, 0.0
+    if rheology == "bingham":
+        return k, 1.0, tau0
+    if rheology == "power_law":
+        return k, n, 0.0
+    return k, n, tau0
+
+
+def poiseuille_exact(y, H, G, k, n, tau0):
+    """Exact steady velocity of plane Poiseuille flow of a Herschel-Bulkley fluid at heights y."""
+    import numpy as np
+    y = np.asarray(y, dtype=float)
+    y0 = tau0 / G
+    if y0 >= H / 2:
+        return np.zeros_like(y)
+    a = n / (n + 1.0) * (G / k) ** (1.0 / n)
+    e = (n + 1.0) / n
+    s = np.abs(y - H / 2)
+    umax = a * (H / 2 - y0) ** e
+    return np.where(s >= y0, a * (H / 2 - y0) ** e - np.clip(s - y0, 0, None) ** e, umax)
+
+
+def poiseuille_umax(H, G, k, n, tau0):
+    y0 = tau0 / G
+    if y0 >= H / 2:
+        return 0.0
+    return n / (n + 1.0) * (G / k) ** (1.0 / n) * (H / 2 - y0) ** ((n + 1.0) / n)
+
+
+def relative_errors(u, uex):
+    """Relative L2 and Linf errors as hbsph defines them (None when the exact flow is zero)."""
+    import numpy as np
+    u, uex = np.asarray(u, float), np.asarray(uex, float)
+    den2 = float(np.sum(uex ** 2))
+    if den2 <= 0:
+        return None, None
+    l2 = math.sqrt(float(np.sum((u - uex) ** 2)) / den2)
+    linf = float(np.max(np.abs(u - uex))) / float(np.max(np.abs(uex)))
+    return l2, linf
+
+
+# ----------------------------------------------------------------------------------------------------
+# Fits and interpolation
+
+
+def fit_order(dx, err):
+    """Least-squares fit of log err = log C + p log dx: returns (p, C). Needs two or more points with
+    positive values."""
+    pts = [(math.log(h), math.log(e)) for h, e in zip(dx, err) if h and e and h > 0 and e > 0]
+    if len(pts) < 2:
+        return None, None
+    n = len(pts)
+    mx = sum(p[0] for p in pts) / n
+    my = sum(p[1] for p in pts) / n
+    sxx = sum((p[0] - mx) ** 2 for p in pts)
+    if sxx == 0:
+        return None, None
+    p = sum((a - mx) * (b - my) for a, b in pts) / sxx
+    return p, math.exp(my - p * mx)
+
+
+def pairwise_orders(dx, err):
+    """Orders between consecutive resolutions, log(e_i/e_{i+1}) / log(dx_i/dx_{i+1}), in the given order."""
+    out = []
+    for i in range(len(dx) - 1):
+        h0, h1, e0, e1 = dx[i], dx[i + 1], err[i], err[i + 1]
+        if h0 and h1 and e0 and e1 and h0 > 0 and h1 > 0 and e0 > 0 and e1 > 0 and h0 != h1:
+            out.append(math.log(e0 / e1) / math.log(h0 / h1))
+        else:
+            out.append(None)
+    return out
+
+
+def time_to_error(wall, err, target):
+    """Wall time at which an error history first reaches err <= target: linear interpolation of wall
+    time in log(err) between the last point above and the first point at or below the target. None
+    if the history never gets there (non-finite errors are skipped)."""
+    prev = None
+    for w, e in zip(wall, err):
+        if w is None or e is None or not (math.isfinite(w) and math.isfinite(e)) or e <= 0:
+            continue
+        if e <= target:
+            if prev is None:
+                return w
+            w0, e0 = prev
+            if e0 == e:
+                return w
+            f = (math.log(e0) - math.log(target)) / (math.log(e0) - math.log(e))
+            return w0 + f * (w - w0)
+        prev = (w, e)
+    return None
+
+
+def interp_monotone(xs, ys, x):
+    """Linear interpolation of y at x over increasing xs (clamped at the ends); None for no data."""
+    pts = [(a, b) for a, b in zip(xs, ys) if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)]
+    if not pts:
+        return None
+    if x <= pts[0][0]:
+        return pts[0][1]
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
+        if x0 <= x <= x1:
+            return y0 if x1 == x0 else y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+    return pts[-1][1]
+
+
+def wall_rate(wall, t, skip_first=1):
+    """Wall seconds per simulated second over a history (least-squares slope of wall against t,
+    leaving out the first skip_first points, which hold the start-up). None without two points."""
+    pts = [(a, b) for a, b in zip(t, wall) if a is not None and b is not None][skip_first:]
+    if len(pts) < 2:
+        return None
+    n = len(pts)
+    mt = sum(p[0] for p in pts) / n
+    mw = sum(p[1] for p in pts) / n
+    stt = sum((p[0] - mt) ** 2 for p in pts)
+    if stt <= 0:
+        return None
+    return sum((a - mt) * (b - mw) for a, b in pts) / stt
+
+
+# ----------------------------------------------------------------------------------------------------
+# Yielded region
+
+
+def yielded_mask(gammadot, gamma0):
+    """Particles with gammadot > gamma0 are yielded (the regularisation's switch)."""
+    import numpy as np
+    return np.asarray(gammadot, float) > gamma0
+
+
+def unyielded_band(y, gammadot, gamma0, H):
+    """(y_low, y_high) of the unyielded particles around the centreline (the plug), or None if the
+    centreline row is yielded; the band is the contiguous run of unyielded rows containing y = H/2."""
+    import numpy as np
+    y = np.asarray(y, float)
+    g = np.asarray(gammadot, float)
+    rows = np.unique(np.round(y, 10))
+    yielded = {}
+    for r in rows:
+        sel = np.abs(y - r) < 1e-9 + 1e-6 * H
+        yielded[r] = bool(np.median(g[sel]) > gamma0)
+    centre = rows[np.argmin(np.abs(rows - H / 2))]
+    if yielded[centre]:
+        return None
+    i = int(np.where(rows == centre)[0][0])
+    lo = hi = i
+    while lo - 1 >= 0 and not yielded[rows[lo - 1]]:
+        lo -= 1
+    while hi + 1 < len(rows) and not yielded[rows[hi + 1]]:
+        hi += 1
+    return float(rows[lo]), float(rows[hi])
+
+
+def fmt(v, spec=".3g", none="-"):
+    """A number for a table (none for missing)."""
+    if v is None:
+        return none
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (int,)) and not isinstance(v, bool):
+        return str(v)
+    try:
+        if not math.isfinite(v):
+            return str(v)
+    except TypeError:
+        return str(v)
+    return format(v, spec)
