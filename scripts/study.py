@@ -335,7 +335,7 @@ def study_convergence(a, R, out):
         umax = max(float(np.max(ue)), 1e-300)
         for ny, dx, e2, einf, rec in good:
             pr = L.read_profile(rec["dir"])
-            ys, ux, uxe = row_means(pr["y"], pr["ux"], pr["ux_exact"])
+            ys, ux, uxe = row_means(pr["y"], pr["ux"], pr["ux_exact"], dx=dx)
             a1.plot(ys, ux, "o", ms=3, label=f"ny={ny}")
             a2.plot(ys, (ux - uxe) / umax, "o-", ms=3, label=f"ny={ny}")
         a1.set_xlabel("y (m)")
@@ -357,17 +357,8 @@ def study_convergence(a, R, out):
             "n_good": len(good), "all_steady": all(g[4].get("steady") for g in good)}
 
 
-def row_means(y, *cols):
-    """Means of the columns over particles of the same row (same y to 1e-9), sorted by y."""
-    import numpy as np
-    y = np.asarray(y, float)
-    keys = np.round(y, 9)
-    ys = np.unique(keys)
-    res = [ys]
-    for c in cols:
-        c = np.asarray(c, float)
-        res.append(np.array([np.mean(c[keys == v]) for v in ys]))
-    return res
+def row_means(y, *cols, dx=None):
+    return L.row_means(y, *cols, dx=dx)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -452,7 +443,7 @@ def study_workprec(a, R, out):
     write_csv(os.path.join(out, "workprec_time_to_error.csv"),
               ["ny", "target_factor", "target_err", "solver", "wall_to_target", "status"], target_rows)
     keys = ["ny", "level", "target", "explicit_wall", "explicit_dt", "explicit_wall_per_sim_s", "implicit", "implicit_wall",
-            "ratio", "kind"]
+            "ratio", "kind", "note"]
     write_csv(os.path.join(out, "explicit_vs_implicit.csv"), keys, [[rr.get(k) for k in keys] for rr in ratio_rows])
     return {"rows": rows, "best": best, "ratios": ratio_rows, "figs": figs, "targets": target_rows}
 
@@ -508,7 +499,9 @@ def explicit_ratios(a, ny, recs, e_ref):
                 out.append({"ny": ny, "level": f"{fct:g} x reference error", "target": target, "explicit_wall": wx,
                             "explicit_dt": x["dt_last"], "explicit_wall_per_sim_s": rate, "implicit": f[0],
                             "implicit_wall": f[1], "ratio": wx / f[1] if f[1] > 0 else None,
-                            "kind": f"EXTRAPOLATED (explicit measured to t = {L.fmt(x['t'])} s; the implicit run reached the error at t = {L.fmt(f[2])} s)",
+                            "kind": "EXTRAPOLATED",
+                            "note": f"explicit measured to t = {L.fmt(x['t'])} s, {L.fmt(rate)} wall s per simulated s; "
+                                    f"the implicit run reached the error at t = {L.fmt(f[2])} s",
                             "extrap_wall": wx, "explicit_last_wall": w[-1], "explicit_last_err": errs[-1]})
     return out
 
@@ -521,12 +514,14 @@ def stiff_cases(a):
     """(group, label, parameter value, hbsph options, exact (k, n, tau0)) of the stiff/extreme study."""
     k, n, tau0 = bench_float("hb_k"), bench_float("hb_n"), bench_float("hb_tau0")
     cases = []
+    g00 = bench_float("hb_gamma0")
+    # a value equal to the benchmark's adds no option: the run is the benchmark's own (and shared)
     for g0 in a.gamma0:
-        cases.append(("gamma0", f"gamma0={g0:g}", g0, ["-hb_gamma0", f"{g0:g}"], (k, n, tau0)))
+        cases.append(("gamma0", f"gamma0={g0:g}", g0, [] if g0 == g00 else ["-hb_gamma0", f"{g0:g}"], (k, n, tau0)))
     for t0 in a.tau0:
-        cases.append(("tau0", f"tau0={t0:g}", t0, ["-hb_tau0", f"{t0:g}"], (k, n, t0)))
+        cases.append(("tau0", f"tau0={t0:g}", t0, [] if t0 == tau0 else ["-hb_tau0", f"{t0:g}"], (k, n, t0)))
     for nn in a.nflow:
-        cases.append(("n", f"n={nn:g}", nn, ["-hb_n", f"{nn:g}"], (k, nn, tau0)))
+        cases.append(("n", f"n={nn:g}", nn, [] if nn == n else ["-hb_n", f"{nn:g}"], (k, nn, tau0)))
     if a.limits:
         cases.append(("limit", "bingham", None, ["-rheology", "bingham"], L.exact_params("bingham", k, n, tau0)))
         cases.append(("limit", "newtonian", None, ["-rheology", "newtonian"], L.exact_params("newtonian", k, n, tau0)))
@@ -546,7 +541,7 @@ def study_stiff(a, R, out):
         for solver, th in labels:
             name = f"stiff_ny{a.stiff_ny}_{label.replace('=', '')}_{solver}" + (f"_th{th:g}" if th is not None else "")
             rec = R.run(name, case_opts(a.stiff_ny, solver, th if th is not None else 1.0, a.stiff_common, extra),
-                        limit_for(a, solver) if solver == "explicit" else a.stiff_timeout, "stiff")
+                        a.stiff_budget.get(solver, a.stiff_timeout), "stiff")
             stable = rec["status"] in ("ok", "time limit")
             if rec["status"] == "ok":
                 verdict = "stable, steady" if rec["steady"] else "stable to t_final"
@@ -612,9 +607,9 @@ def study_yield(a, R, out):
     for T in a.yield_times:
         rec = R.run(f"yield_ny{a.yield_ny}_t{T:g}", case_opts(a.yield_ny, solver, theta, a.common, ["-t_final", f"{T:g}"]),
                     a.timeout, "yield")
-        runs.append((f"t = {T:g} s (start-up)", rec))
+        runs.append(("start-up", rec))
     rec = R.run(f"conv_ny{a.yield_ny}", case_opts(a.yield_ny, solver, theta, a.common), a.timeout, "yield")
-    runs.append(("end of run" + (" (steady)" if rec.get("steady") else f" (t = {L.fmt(rec['t'])} s)"), rec))
+    runs.append(("steady state" if rec.get("steady") else "end of run (not steady)", rec))
     rows, figs = [], []
     plt = plt_module()
     import numpy as np
@@ -631,10 +626,11 @@ def study_yield(a, R, out):
             ax.set_title(f"{lab}\nt = {L.fmt(r['t'])} s", fontsize=9)
             ax.set_xlabel("x (m)")
             ax.set_ylim(0, H)
-            band = L.unyielded_band(pr["y"], pr["gammadot"], g0, H)
+            dx = (r["summary"] or {}).get("dx")
+            band = L.unyielded_band(pr["y"], pr["gammadot"], g0, H, dx=dx)
             rows.append([lab, r["t"], len(yl), float(np.mean(yl)), band[0] if band else None, band[1] if band else None,
                          H / 2 - y0, H / 2 + y0, r["status"]])
-            ys, gd = row_means(pr["y"], pr["gammadot"])
+            ys, gd = row_means(pr["y"], pr["gammadot"], dx=dx)
             axes[0][-1].semilogx(np.maximum(gd, 1e-12), ys, "o-", ms=3, label=f"t = {L.fmt(r['t'])}")
         axes[0][0].set_ylabel("y (m)")
         axes[0][0].legend(fontsize=7, loc="lower right")
@@ -705,6 +701,7 @@ def write_doc(a, out, res, meta, doc):
              f"(mode `{a.mode}`, results folder `{os.path.relpath(out, REPO)}`).", "",
              "Regenerate (the command that made this file):", "",
              f"    {meta['command']}", "",
+             "(add `--resume` to reuse the finished runs in the results folder, e.g. to redo only the tables).", "",
              "## Machine and run", "",
              md_table(["what", "value"], [
                  ["date", m["date"]], ["CPU", m["cpu"]], ["cores (nproc)", m["nproc"]],
@@ -715,6 +712,7 @@ def write_doc(a, out, res, meta, doc):
                  ["resolutions: convergence", " ".join(str(v) for v in a.ny)],
                  ["resolutions: work-precision", " ".join(str(v) for v in a.wp_ny)],
                  ["per-run time limit", f"{a.timeout:g} s" + "".join(f"; {k}: {v:g} s" for k, v in a.budget.items())],
+                 ["per-run time limit, stiff cases", f"{a.stiff_timeout:g} s" + "".join(f"; {k}: {v:g} s" for k, v in a.stiff_budget.items())],
                  ["common extra options", " ".join(a.common) or "none"]]), "",
              "Wall times are those hbsph reports (from the start of its time loop), on a machine that other jobs may "
              "share: the load averages above say how busy it was.", ""]
@@ -741,7 +739,7 @@ def write_doc(a, out, res, meta, doc):
             lines.append(f"- **Implicit vs explicit viscosity** at the paper's gamma0 = {BENCH['hb_gamma0']}, ny = {rr['ny']}, "
                          f"error {rr['target']:.3g} ({rr['level']}): explicit {rr['explicit_wall']:.3g} s (dt {f(rr['explicit_dt'])} s) "
                          f"against {rr['implicit']} {rr['implicit_wall']:.3g} s: ratio **{f(rr['ratio'])}**, {kind}"
-                         + ("" if rr["kind"] == "measured" else f" ({rr['kind'][13:].strip(' ()')})") + ".")
+                         + ("" if rr["kind"] == "measured" else f" ({rr.get('note', '')})") + ".")
     st = res.get("stiff")
     if st:
         for lab in st["labels"]:
@@ -782,7 +780,8 @@ def write_doc(a, out, res, meta, doc):
                                 "fastest implicit", "implicit wall (s)", "ratio", "kind"],
                                [[rr["ny"], f(rr["target"], ".4g"), rr["level"], f(rr["explicit_wall"], ".3g"), f(rr["explicit_dt"]),
                                  f(rr["explicit_wall_per_sim_s"], ".3g"), rr["implicit"], f(rr["implicit_wall"], ".3g"),
-                                 f(rr["ratio"], ".3g"), rr["kind"]] for rr in wp["ratios"]]), ""]
+                                 f(rr["ratio"], ".3g"), rr["kind"] + (f": {rr['note']}" if rr.get("note") else "")]
+                                for rr in wp["ratios"]]), ""]
     if st:
         lines += ["## 3. Stiff and extreme cases", "",
                   f"At ny = {a.stiff_ny}, from rest to steady state (or the time limit). The no-flow cases (tau0 >= G H/2) "
@@ -848,7 +847,7 @@ def parse_budget(items):
 MODES = {
     # smoke: every path once on tiny cases, a few minutes on 2 cores
     "smoke": dict(ny=[11, 21], wp_ny=[11], solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], thetas=[0.5, 1.0],
-                  t_final=0.1, timeout=60.0, budget=["explicit=4", "jacobi=4"], stiff_ny=11,
+                  t_final=0.1, timeout=60.0, budget=["explicit=4", "jacobi=4"], stiff_ny=11, stiff_budget=["explicit=4", "jacobi=4"],
                   stiff_solvers=["explicit", "fixedpoint", "newton"], stiff_thetas=[1.0], stiff_timeout=30.0,
                   gamma0=[1e-1, 1e-8], tau0=[0.0, 3.0], nflow=[0.2, 2.0], limits=True,
                   yield_ny=11, yield_times=[0.02], progress=10, explicit_progress=100, target_factors=[1.05, 1.5],
@@ -856,6 +855,7 @@ MODES = {
     # full: the study of the issue
     "full": dict(ny=[11, 21, 41, 81], solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], thetas=[0.5, 1.0],
                  t_final=None, timeout=3600.0, budget=["explicit=600", "jacobi=600"], stiff_ny=21,
+                 stiff_budget=["explicit=60", "jacobi=60"],
                  stiff_solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], stiff_thetas=[1.0],
                  stiff_timeout=1200.0, gamma0=[1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
                  tau0=[0.0, 0.5, 1.0, 2.0, 2.4, 2.5, 3.0], nflow=[0.2, 0.5, 1.0, 1.5, 2.0], limits=True,
@@ -886,6 +886,7 @@ def main(argv=None):
     ap.add_argument("--stiff-ny", type=int)
     ap.add_argument("--stiff-solvers", nargs="+", choices=sorted(SOLVERS))
     ap.add_argument("--stiff-thetas", type=float, nargs="+")
+    ap.add_argument("--stiff-budget", nargs="*", metavar="SOLVER=SECONDS", help="per-solver wall-time limits of the stiff-case runs")
     ap.add_argument("--stiff-timeout", type=float, help="wall-time limit of an implicit stiff-case run (s)")
     ap.add_argument("--stiff-t-final", type=float, help="-t_final of the stiff-case runs (default --t-final)")
     ap.add_argument("--gamma0", type=float, nargs="+")
@@ -911,6 +912,7 @@ def main(argv=None):
         if getattr(a, k, None) is None:
             setattr(a, k, v)
     a.budget = parse_budget(a.budget)
+    a.stiff_budget = parse_budget(a.stiff_budget)
     if a.wp_ny is None:
         a.wp_ny = a.ny
     if a.write_doc is None:
@@ -935,7 +937,9 @@ def main(argv=None):
     a.stiff_common = list(common)
     if a.stiff_t_final is not None:  # later options override earlier ones
         a.stiff_common += ["-t_final", f"{a.stiff_t_final:g}"]
-    meta = {"machine": machine_info(), "command": "/usr/bin/python3 scripts/study.py " + " ".join(shlex.quote(x) for x in (argv if argv is not None else sys.argv[1:]))}
+    # the command that regenerates the results (--resume and --quiet change nothing in them)
+    cmd_args = [x for x in (argv if argv is not None else sys.argv[1:]) if x not in ("--resume", "--quiet")]
+    meta = {"machine": machine_info(), "command": "/usr/bin/python3 scripts/study.py " + " ".join(shlex.quote(x) for x in cmd_args)}
     t0 = time.time()
     R = Runner(a, os.path.join(out, "runs"))
     res, timings = {}, {}
@@ -959,13 +963,36 @@ def main(argv=None):
                 r["elapsed"], r["err_l2"], r["err_linf"], r["umax"], r["snes_per_step"], r["ksp_per_step"], r["cmd"]]
                for r in R.records])
     with open(os.path.join(out, "study.json"), "w") as f:
-        json.dump({"meta": meta, "timings": timings, "args": {k: v for k, v in vars(a).items() if k != "budget"},
-                   "budget": a.budget}, f, indent=1, default=str)
+        json.dump({"meta": meta, "timings": timings, "args": vars(a)}, f, indent=1, default=str)
     if a.write_doc:
         write_doc(a, out, res, meta, a.doc)
         print(f"wrote {a.doc}")
     print(f"study ({a.mode}): {len(R.records)} runs in {meta['elapsed']:.0f} s; tables and figures in {out}")
-    return 0
+    problems = check_outputs(a, out, res, R)
+    for p in problems:
+        print(f"study: {'ERROR' if a.mode == 'smoke' else 'warning'}: {p}")
+    # a failing or diverging run is a result; a run that could not start (bad options, crash without a
+    # report) or a missing table is a fault of the study, and fails the smoke test
+    return 1 if problems and a.mode == "smoke" else 0
+
+
+def check_outputs(a, out, res, R):
+    """What must exist after a study: its tables and figures, and no run that exited without a report."""
+    want = []
+    if "convergence" in res:
+        want += ["convergence.csv", "convergence_orders.csv", "convergence_error.png", "convergence_profile.png"]
+    if "workprec" in res:
+        want += ["workprec_runs.csv", "workprec_time_to_error.csv", "explicit_vs_implicit.csv"] + \
+            [f"workprec_ny{ny}.png" for ny in a.wp_ny]
+    if "stiff" in res:
+        want += ["stiff.csv", "stiff.png"]
+    if "yield" in res:
+        want += ["yield.csv", "yield.png"]
+    problems = [f"missing {w}" for w in want if not os.path.exists(os.path.join(out, w))]
+    problems += [f"run {r['name']} ended without a report: {r['stop_reason']}" for r in R.records if r["status"] == "error"]
+    if "convergence" in res and res["convergence"]["n_good"] < len(a.ny):
+        problems.append(f"only {res['convergence']['n_good']} of {len(a.ny)} convergence runs finished")
+    return problems
 
 
 if __name__ == "__main__":

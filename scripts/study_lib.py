@@ -190,7 +190,7 @@ def poiseuille_exact(y, H, G, k, n, tau0):
     e = (n + 1.0) / n
     s = np.abs(y - H / 2)
     umax = a * (H / 2 - y0) ** e
-    return np.where(s >= y0, a * (H / 2 - y0) ** e - np.clip(s - y0, 0, None) ** e, umax)
+    return np.where(s >= y0, a * ((H / 2 - y0) ** e - np.clip(s - y0, 0, None) ** e), umax)
 
 
 def poiseuille_umax(H, G, k, n, tau0):
@@ -302,27 +302,49 @@ def yielded_mask(gammadot, gamma0):
     return np.asarray(gammadot, float) > gamma0
 
 
-def unyielded_band(y, gammadot, gamma0, H):
-    """(y_low, y_high) of the unyielded particles around the centreline (the plug), or None if the
-    centreline row is yielded; the band is the contiguous run of unyielded rows containing y = H/2."""
+def row_keys(y, dx=None):
+    """Row index of each particle: y / dx rounded (particles drift a little off their rows), or the
+    distinct y values (to 1e-9) without dx."""
+    import numpy as np
+    y = np.asarray(y, float)
+    if dx:
+        return np.round(y / dx).astype(int)
+    return np.round(y, 9)
+
+
+def row_means(y, *cols, dx=None):
+    """(row y, column means...) over the particles of each row, sorted by y."""
+    import numpy as np
+    y = np.asarray(y, float)
+    keys = row_keys(y, dx)
+    ks = np.unique(keys)
+    res = [np.array([np.mean(y[keys == k]) for k in ks])]
+    for c in cols:
+        c = np.asarray(c, float)
+        res.append(np.array([np.mean(c[keys == k]) for k in ks]))
+    return res
+
+
+def unyielded_band(y, gammadot, gamma0, H, dx=None):
+    """(y_low, y_high) of the unyielded rows around the centreline (the plug), or None if the centreline
+    row is yielded; the band is the contiguous run of rows whose median shear rate is at most gamma0,
+    containing the row nearest y = H/2."""
     import numpy as np
     y = np.asarray(y, float)
     g = np.asarray(gammadot, float)
-    rows = np.unique(np.round(y, 10))
-    yielded = {}
-    for r in rows:
-        sel = np.abs(y - r) < 1e-9 + 1e-6 * H
-        yielded[r] = bool(np.median(g[sel]) > gamma0)
-    centre = rows[np.argmin(np.abs(rows - H / 2))]
-    if yielded[centre]:
+    keys = row_keys(y, dx)
+    ks = np.unique(keys)
+    ry = np.array([np.mean(y[keys == k]) for k in ks])
+    yielded = np.array([np.median(g[keys == k]) > gamma0 for k in ks])
+    i = int(np.argmin(np.abs(ry - H / 2)))
+    if yielded[i]:
         return None
-    i = int(np.where(rows == centre)[0][0])
     lo = hi = i
-    while lo - 1 >= 0 and not yielded[rows[lo - 1]]:
+    while lo - 1 >= 0 and not yielded[lo - 1]:
         lo -= 1
-    while hi + 1 < len(rows) and not yielded[rows[hi + 1]]:
+    while hi + 1 < len(ks) and not yielded[hi + 1]:
         hi += 1
-    return float(rows[lo]), float(rows[hi])
+    return float(ry[lo]), float(ry[hi])
 
 
 def fmt(v, spec=".3g", none="-"):

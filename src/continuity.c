@@ -47,11 +47,8 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
       if (!HbsphIsFluid(P, j)) continue;
-      PetscReal rji[HBSPH_MAX_DIM], r2 = 0.0;
-      for (PetscInt k = 0; k < d; k++) {
-        rji[k] = P->x[j * d + k] - P->x[i * d + k];
-        r2 += rji[k] * rji[k];
-      }
+      PetscReal rji[HBSPH_MAX_DIM];
+      (void)HbsphPairSeparation(d, &P->x[j * d], &P->x[i * d], rji);
       const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
       /* grad_i W_ij = F r_ij = -F r_ji */
       for (PetscInt a = 0; a < d; a++) {
@@ -86,11 +83,8 @@ PetscErrorCode HbsphComputeContinuity(HbsphSim sim)
     PetscReal div = 0.0, Di = 0.0;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0, du = 0.0;
-      for (PetscInt k = 0; k < d; k++) {
-        rij[k] = P->x[i * d + k] - P->x[j * d + k];
-        r2 += rij[k] * rij[k];
-      }
+      PetscReal      rij[HBSPH_MAX_DIM], du = 0.0;
+      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
       const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
       for (PetscInt k = 0; k < d; k++) du += (P->u[j * d + k] - P->u[i * d + k]) * F * rij[k];
       div += du * Vj;

@@ -224,16 +224,7 @@ PetscErrorCode HbsphDomainMigrate(HbsphDomain *D, HbsphParticles *P)
       nsend++;
     }
   }
-  for (PetscMPIInt r = 0; r < D->size; r++) {
-    offset[r + 1] = offset[r] + count[r];
-    if (count[r]) nto++;
-  }
-  PetscCall(PetscMalloc2(nto, &toranks, nto, &tocounts));
-  for (PetscMPIInt r = 0, k = 0; r < D->size; r++)
-    if (count[r]) {
-      toranks[k]    = r;
-      tocounts[k++] = count[r];
-    }
+  PetscCall(HbsphExchangePlan(D->size, count, offset, &nto, &toranks, &tocounts));
   PetscCall(PetscMalloc1(nsend * rec, &sendbuf));
   for (PetscInt i = 0; i < P->n_owned; i++) {
     if (dest[i] == D->rank) {

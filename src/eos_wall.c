@@ -19,11 +19,8 @@ PetscErrorCode HbsphComputePressure(HbsphSim sim)
       for (PetscInt q = sim->N->offset[w]; q < sim->N->offset[w + 1]; q++) {
         const PetscInt f = sim->N->idx[q];
         if (!HbsphIsFluid(P, f)) continue;
-        PetscReal r2 = 0.0, rwf[HBSPH_MAX_DIM];
-        for (PetscInt k = 0; k < d; k++) {
-          rwf[k] = P->x[w * d + k] - P->x[f * d + k];
-          r2 += rwf[k] * rwf[k];
-        }
+        PetscReal       rwf[HBSPH_MAX_DIM];
+        const PetscReal r2 = HbsphPairSeparation(d, &P->x[w * d], &P->x[f * d], rwf);
         const PetscReal W = HbsphKernelW(&sim->kernel, PetscSqrtReal(r2));
         sw += W;
         sp += P->p[f] * W;

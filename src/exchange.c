@@ -3,6 +3,24 @@
    scale with the number of communicating neighbours, not with the number of ranks. */
 #include <hbsph/domain.h>
 
+PetscErrorCode HbsphExchangePlan(PetscMPIInt size, const PetscInt count[], PetscInt offset[], PetscInt *nto, PetscMPIInt **toranks, PetscInt **tocounts)
+{
+  PetscFunctionBeginUser;
+  *nto      = 0;
+  offset[0] = 0;
+  for (PetscMPIInt r = 0; r < size; r++) {
+    offset[r + 1] = offset[r] + count[r];
+    if (count[r]) (*nto)++;
+  }
+  PetscCall(PetscMalloc2(*nto, toranks, *nto, tocounts));
+  for (PetscMPIInt r = 0, k = 0; r < size; r++)
+    if (count[r]) {
+      (*toranks)[k]    = r;
+      (*tocounts)[k++] = count[r];
+    }
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode HbsphExchangeRecords(MPI_Comm comm, PetscInt rec, PetscInt nto, const PetscMPIInt toranks[], const PetscInt tocounts[], const PetscReal *sendbuf, PetscInt *nrecv, PetscReal **recvbuf, PetscMPIInt **recvrank)
 {
   PetscMPIInt  nfrom, *fromranks, *order_ranks;

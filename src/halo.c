@@ -99,16 +99,7 @@ PetscErrorCode HbsphDomainBuildHalo(HbsphDomain *D, HbsphParticles *P)
     if (req[q].rank == D->rank) nself++;
     else count[req[q].rank]++;
   }
-  for (PetscMPIInt r = 0; r < D->size; r++) {
-    offset[r + 1] = offset[r] + count[r];
-    if (count[r]) nto++;
-  }
-  PetscCall(PetscMalloc2(nto, &toranks, nto, &tocounts));
-  for (PetscMPIInt r = 0, k = 0; r < D->size; r++)
-    if (count[r]) {
-      toranks[k]    = r;
-      tocounts[k++] = count[r];
-    }
+  PetscCall(HbsphExchangePlan(D->size, count, offset, &nto, &toranks, &tocounts));
   PetscCall(PetscMalloc1((nreq - nself) * rec, &sendbuf));
   for (PetscInt q = 0; q < nreq; q++) {
     if (req[q].rank == D->rank) continue;

@@ -15,11 +15,8 @@ PetscErrorCode HbsphComputePressureAcceleration(HbsphSim sim)
       const PetscReal pi = P->p[i] / (P->rho[i] * P->rho[i]);
       for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
         const PetscInt j = sim->N->idx[q];
-        PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0;
-        for (PetscInt k = 0; k < d; k++) {
-          rij[k] = P->x[i * d + k] - P->x[j * d + k];
-          r2 += rij[k] * rij[k];
-        }
+        PetscReal      rij[HBSPH_MAX_DIM];
+        (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
         const PetscReal F = sim->N->F[q];
         const PetscReal s = -P->mass[j] * (pi + P->p[j] / (P->rho[j] * P->rho[j])) * F;
         for (PetscInt k = 0; k < d; k++) a[k] += s * rij[k];

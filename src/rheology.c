@@ -39,11 +39,8 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
     PetscReal G[9] = {0}, dmu;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0;
-      for (PetscInt k = 0; k < d; k++) {
-        rij[k] = P->x[i * d + k] - P->x[j * d + k];
-        r2 += rij[k] * rij[k];
-      }
+      PetscReal      rij[HBSPH_MAX_DIM];
+      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
       const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
       if (F == 0.0) continue;
       const PetscBool fluid = HbsphIsFluid(P, j);

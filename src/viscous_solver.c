@@ -78,8 +78,8 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
     PetscReal       diag = w;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
-      PetscReal      r2 = 0.0;
-      for (PetscInt k = 0; k < d; k++) r2 += (P->x[i * d + k] - P->x[j * d + k]) * (P->x[i * d + k] - P->x[j * d + k]);
+      PetscReal       rij[HBSPH_MAX_DIM];
+      const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
       const PetscReal F     = sim->N->F[q];
       const PetscBool fluid = HbsphIsFluid(P, j);
       const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];

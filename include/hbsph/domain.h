@@ -51,5 +51,8 @@ PetscErrorCode HbsphHaloUpdateEnd(HbsphDomain *D, HbsphParticles *P, PetscReal *
 PetscErrorCode HbsphHaloUpdatePositions(HbsphDomain *D, HbsphParticles *P);
 PetscErrorCode HbsphHaloUpdateInt(HbsphDomain *D, HbsphParticles *P, PetscInt *field);
 
+/* From per-rank record counts (count[size]), the destination list of a sparse exchange and the start of
+   each destination's group in the send buffer (offset[size + 1]). Free with PetscFree2(toranks, tocounts). */
+PetscErrorCode HbsphExchangePlan(PetscMPIInt size, const PetscInt count[], PetscInt offset[], PetscInt *nto, PetscMPIInt **toranks, PetscInt **tocounts);
 /* Sparse exchange of fixed-size real records: groups[r] records go to toranks[r] (no self). */
 PetscErrorCode HbsphExchangeRecords(MPI_Comm comm, PetscInt rec, PetscInt nto, const PetscMPIInt toranks[], const PetscInt tocounts[], const PetscReal *sendbuf, PetscInt *nrecv, PetscReal **recvbuf, PetscMPIInt **recvrank);

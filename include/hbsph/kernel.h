@@ -50,6 +50,17 @@ static inline PetscReal HbsphKernelDWdr(const HbsphKernel *k, PetscReal r)
   return HbsphKernelF(k, r) * r;
 }
 
+/* r_ij = x_i - x_j (dim components) and its squared length. */
+static inline PetscReal HbsphPairSeparation(PetscInt dim, const PetscReal *xi, const PetscReal *xj, PetscReal *rij)
+{
+  PetscReal r2 = 0.0;
+  for (PetscInt d = 0; d < dim; d++) {
+    rij[d] = xi[d] - xj[d];
+    r2 += rij[d] * rij[d];
+  }
+  return r2;
+}
+
 /* Small vector helpers over dim components. */
 static inline PetscReal HbsphDot(PetscInt dim, const PetscReal *a, const PetscReal *b)
 {

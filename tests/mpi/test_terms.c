@@ -123,11 +123,8 @@ static PetscErrorCode TestMomentum(HbsphSim sim)
     }
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM], r2 = 0.0;
-      for (PetscInt k = 0; k < d; k++) {
-        rij[k] = P->x[i * d + k] - P->x[j * d + k];
-        r2 += rij[k] * rij[k];
-      }
+      PetscReal      rij[HBSPH_MAX_DIM];
+      const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
       const PetscReal F  = sim->N->F[q];
       const PetscReal fp = P->mass[i] * P->mass[j] * (P->p[i] / PetscSqr(P->rho[i]) + P->p[j] / PetscSqr(P->rho[j])) * F;
       loc[3 * HBSPH_MAX_DIM] += PetscAbsReal(fp) * PetscSqrtReal(r2);

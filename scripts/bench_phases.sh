@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Time split by phase of the HB Poiseuille benchmark at 81 rows, for a fixed number of steps (no steady
+# stop), on 1 and 2 ranks, with explicit and implicit viscosity: particle-steps per second, the hbsph
+# events of -log_view (NeighbourSearch, HaloUpdate, EOSWallPressure, ..., ViscSolve, Output), nonlinear
+# and linear iterations per step, and the parallel efficiency T1 / (2 T2).
+#   scripts/bench_phases.sh [build-dir]     (default build-study/; built if hbsph is missing)
+# Environment: NY (81), MAX_STEPS (200), RANKS ("1 2"), SCHEMES ("explicit implicit"),
+#   OUT (results/bench_phases), EXTRA (more hbsph options, e.g. "-visc_solver picard").
+# Writes OUT/<scheme>_np<N>/ (the runs), OUT/<scheme>_np<N>.log_view.txt, OUT/phases.md and phases.csv.
+# Run it alone: the timings mean something only when nothing else runs on the cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+source scripts/mpi_env.sh
+BUILD=${1:-build-study}
+NY=${NY:-81}
+MAX_STEPS=${MAX_STEPS:-200}
+RANKS=${RANKS:-"1 2"}
+SCHEMES=${SCHEMES:-"explicit implicit"}
+OUT=${OUT:-results/bench_phases}
+EXTRA=${EXTRA:-}
+if [ ! -x "$BUILD/hbsph" ]; then
+  cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$BUILD" -j2 --target hbsph >/dev/null
+fi
+mkdir -p "$OUT"
+for scheme in $SCHEMES; do
+  for np in $RANKS; do
+    dir="$OUT/${scheme}_np${np}"
+    rm -rf "$dir" "$dir.log_view.txt"
+    echo "bench_phases: $scheme viscosity, $np rank(s), ny $NY, $MAX_STEPS steps" >&2
+    # shellcheck disable=SC2086 # flag lists
+    mpiexec $HBSPH_MPIEXEC_FLAGS -n "$np" "$BUILD/hbsph" -options_file inputs/poiseuille.opts -ny "$NY" \
+      -viscous_scheme "$scheme" -max_steps "$MAX_STEPS" -steady_tol 0 -progress_interval 0 $EXTRA \
+      -output_dir "$dir" -log_view ":$dir.log_view.txt" > "$dir.stdout.txt" 2>&1 \
+      || echo "bench_phases: the $scheme run on $np rank(s) exited non-zero (see $dir.stdout.txt)" >&2
+  done
+done
+/usr/bin/python3 scripts/study_phases.py "$OUT"

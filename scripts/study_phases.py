@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""Tables of scripts/bench_phases.sh: particle-steps per second, time by hbsph event (from -log_view),
+nonlinear/linear iterations and the parallel efficiency T1 / (N TN), for each viscous scheme.
+
+  study_phases.py DIR    (DIR holds <scheme>_np<N>/summary.json and <scheme>_np<N>.log_view.txt)
+Prints the tables and writes DIR/phases.csv and DIR/phases.md."""
+import os
+import re
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import study_lib as L  # noqa: E402
+
+EVENTS = ["Partition", "Migrate", "HaloBuild", "HaloUpdate", "NeighbourSearch", "EOSWallPressure", "DensityGradient",
+          "Continuity", "PressureForce", "ShearRateMuEff", "ViscExplicit", "ViscResidual", "ViscMatrix", "ViscSolve",
+          "Output", "Report"]
+NOTE = ("Event times are PETSc's maxima over ranks, summed over stages, and inclusive: ViscSolve contains the "
+        "ViscResidual, ViscMatrix and ShearRateMuEff calls (and their HaloUpdates) made inside the nonlinear solve, "
+        "so the column does not add up to the total.")
+
+
+def main(d):
+    runs = {}
+    for name in sorted(os.listdir(d)):
+        m = re.match(r"^(\w+?)_np(\d+)$", name)
+        if not m or not os.path.isdir(os.path.join(d, name)):
+            continue
+        s = L.read_summary(os.path.join(d, name))
+        logf = os.path.join(d, name + ".log_view.txt")
+        log = None
+        if os.path.exists(logf):
+            with open(logf) as f:
+                log = L.parse_log_view(f.read())
+        runs[(m.group(1), int(m.group(2)))] = (s, log)
+    if not runs:
+        print(f"study_phases: no runs in {d}")
+        return 1
+    schemes = sorted({k[0] for k in runs})
+    nps = sorted({k[1] for k in runs})
+    cols = [(sc, n) for sc in schemes for n in nps if (sc, n) in runs]
+    f = L.fmt
+    md = []
+    head = ["", *[f"{sc} np={n}" for sc, n in cols]]
+    s0 = next(iter(runs.values()))[0] or {}
+    md.append(f"ny = {s0.get('ny')}, {s0.get('n_total')} particles ({s0.get('n_fluid')} fluid), "
+              f"{s0.get('steps')} steps per run.")
+    md.append("")
+
+    def row(label, fn):
+        return [label] + [fn(*runs[c]) for c in cols]
+    summary_rows = [
+        row("status", lambda s, lg: (s or {}).get("status", "no summary")),
+        row("time loop wall (s)", lambda s, lg: f((s or {}).get("wall_seconds"), ".4g")),
+        row("particle-steps/s", lambda s, lg: f((s or {}).get("particle_steps_per_second"), ".4g")),
+        row("dt (s)", lambda s, lg: f((s or {}).get("dt_last"), ".3g")),
+        row("snes its/step", lambda s, lg: f((s or {}).get("snes_per_step"), ".3g")),
+        row("ksp its/step", lambda s, lg: f((s or {}).get("ksp_per_step"), ".3g")),
+        row("log_view total (s)", lambda s, lg: f(lg["total_time"] if lg else None, ".4g")),
+    ]
+    eff_rows = []
+    for sc in schemes:
+        if (sc, 1) not in runs:
+            continue
+        t1 = (runs[(sc, 1)][0] or {}).get("wall_seconds")
+        for n in nps:
+            if n == 1 or (sc, n) not in runs:
+                continue
+            tn = (runs[(sc, n)][0] or {}).get("wall_seconds")
+            eff = t1 / (n * tn) if t1 and tn else None
+            eff_rows.append([sc, n, f(t1, ".4g"), f(tn, ".4g"), f(t1 / tn if t1 and tn else None, ".3g"), f(eff, ".3f")])
+    ev_rows = []
+    for e in EVENTS:
+        vals = []
+        any_nonzero = False
+        for c in cols:
+            s, lg = runs[c]
+            if not lg:
+                vals.append("-")
+                continue
+            t = L.event_times(lg, [e])[e]
+            tot = lg["total_time"] or 0
+            any_nonzero |= t > 0
+            vals.append(f"{t:.3g} s ({100 * t / tot:.1f}%)" if tot else f"{t:.3g} s")
+        if any_nonzero:
+            ev_rows.append([e] + vals)
+    md += [md_table(head, summary_rows), "", "Parallel efficiency T1 / (N TN) of the time loop:", "",
+           md_table(["scheme", "N", "T1 (s)", "TN (s)", "speed-up", "efficiency"], eff_rows), "",
+           "Time by phase (percent of the run's total time):", "", md_table(head, ev_rows), "", NOTE]
+    text = "\n".join(md)
+    print(text)
+    with open(os.path.join(d, "phases.md"), "w") as fo:
+        fo.write(text + "\n")
+    with open(os.path.join(d, "phases.csv"), "w") as fo:
+        fo.write("scheme,ranks,event,time_seconds,total_seconds\n")
+        for c in cols:
+            s, lg = runs[c]
+            if lg:
+                for e, t in L.event_times(lg, EVENTS).items():
+                    fo.write(f"{c[0]},{c[1]},{e},{t:.6g},{lg['total_time']}\n")
+    return 0
+
+
+def md_table(header, rows):
+    out = ["| " + " | ".join(str(h) for h in header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1] if len(sys.argv) > 1 else "results/bench_phases"))
