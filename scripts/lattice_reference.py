@@ -314,6 +314,7 @@ def main():
                     help="picard to 1e-12 (default), or 5 Picard steps then damped FD-Newton")
     ap.add_argument("--profiles", action="store_true", help="print profiles (default: B at ny 11, 21, HB)")
     ap.add_argument("--no-profiles", action="store_true")
+    ap.add_argument("--csv", help="write y,u of the (single) case given by --ny/--treatment/--mean/--fluid to this file")
     args = ap.parse_args()
     t0 = time.time()
     results = {}
@@ -326,6 +327,14 @@ def main():
                 rows = [run(ny, t, mn, rh, args.solver) for ny in nys]
                 results[(fl, t, mn)] = rows
                 table("%s, treatment %s, %s mean" % (fl, t, mn), rows)
+    if args.csv:
+        (key, rows), = [(k, v) for k, v in results.items()][:1]
+        r = rows[0]
+        lat = r["lat"]
+        with open(args.csv, "w") as f:
+            f.write("y,u\n")
+            for yy, uu in zip(lat.y[lat.fidx], r["u"]):
+                f.write("%.15g,%.15g\n" % (yy, uu))
     # summary against PHYSICS.md's quoted reference errors
     ref = {"HB": {11: 0.43, 21: 0.13, 41: 0.035, 81: 0.0070}, "Newtonian": {21: 0.027, 41: 0.014, 81: 0.0085}}
     print("\nrelative L2 against PHYSICS.md ('what a correct implementation reaches'); (x%) = deviation")

@@ -1,6 +1,7 @@
 /* Rheology registry and the per-particle shear rate and effective viscosity.
    (grad u)_i = sum_j V_j (u_j - u_i) (x) grad_i W_ij over all neighbours (walls at rest, u = 0);
-   gd_i = sqrt(2 D:D); mu_i = mu_eff(gd_i). PHYSICS.md "Rheology". */
+   gd_i = sqrt(2 D:D); mu_i = mu_eff(gd_i). PHYSICS.md "Rheology". Wall particles get the Shepard average
+   of the fluid viscosity next to them (-wall_viscosity shepard), PHYSICS.md "Walls". */
 #include <hbsph/hbsph.h>
 #include <hbsph/shear.h>
 
@@ -53,7 +54,22 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
     sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
     if (Gout) PetscCall(PetscArraycpy(&Gout[i * d * d], G, d * d));
   }
-  PetscCall(PetscLogEventEnd(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
+  if (sim->terms.walls && sim->wall_visc == HBSPH_WALL_VISC_SHEPARD) {
+    /* Walls: the kernel-weighted (Shepard) average of the fluid viscosity within their support. */
+    for (PetscInt w = P->n_fluid; w < P->n_owned; w++) {
+      PetscReal sw = 0.0, smu = 0.0, rwf[HBSPH_MAX_DIM];
+      for (PetscInt q = sim->N->offset[w]; q < sim->N->offset[w + 1]; q++) {
+        const PetscInt f = sim->N->idx[q];
+        if (!HbsphIsFluid(P, f) || sim->N->F[q] == 0.0) continue;
+        const PetscReal W = HbsphKernelW(&sim->kernel, PetscSqrtReal(HbsphPairSeparation(d, &P->x[w * d], &P->x[f * d], rwf)));
+        sw += W;
+        smu += W * P->mu[f];
+      }
+      P->mu[w] = sw > 0.0 ? smu / sw : 0.0; /* no fluid in reach: no fluid particle uses it either */
+    }
+    PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
+  }
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

@@ -3,6 +3,7 @@
 
 const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
 const char *const HbsphViscosityMeans[] = {"arithmetic", "harmonic", "HbsphViscosityMean", "HBSPH_VISC_MEAN_", NULL};
+const char *const HbsphWallViscosities[] = {"shepard", "pair", "HbsphWallViscosity", "HBSPH_WALL_VISC_", NULL};
 
 PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
 {
@@ -82,6 +83,8 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   CHECK_POSITIVE("-visc_eta", eta);
   sim->visc_mean = HBSPH_VISC_MEAN_ARITHMETIC;
   PetscCall(PetscOptionsEnum("-visc_mean", "Pair mean of the effective viscosity", "", HbsphViscosityMeans, (PetscEnum)sim->visc_mean, (PetscEnum *)&sim->visc_mean, NULL));
+  sim->wall_visc = HBSPH_WALL_VISC_SHEPARD;
+  PetscCall(PetscOptionsEnum("-wall_viscosity", "Viscosity of wall particles: Shepard average of the fluid next to them (PHYSICS.md's reference), or that of the interacting fluid particle", "", HbsphWallViscosities, (PetscEnum)sim->wall_visc, (PetscEnum *)&sim->wall_visc, NULL));
 
   /* Time stepping */
   sim->scheme = HBSPH_VISCOUS_IMPLICIT;
@@ -197,7 +200,7 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
 
   PetscFunctionBeginUser;
   PetscCall(PetscViewerASCIIPrintf(viewer, "hbsph: scene %s, %" PetscInt_FMT "D, %" PetscInt64_FMT " fluid + %" PetscInt64_FMT " wall particles, dx %g, h %g, c0 %g\n", sim->scene.name, sim->dim, sim->n_fluid_global, sim->n_total_global - sim->n_fluid_global, (double)sim->dx, (double)sim->h, (double)sim->eos.c0));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], (double)sim->theta));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, wall viscosity %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], (double)sim->theta));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Terms on: continuity %s, delta-SPH %s, pressure %s, body force %s, viscosity %s, walls %s, free surface %s\n", T->continuity ? "yes" : "no", T->delta_sph && sim->delta > 0 ? "yes" : "no", T->pressure ? "yes" : "no", T->body_force ? "yes" : "no", T->viscosity ? "yes" : "no", T->walls ? "yes" : "no", T->free_surface ? "yes" : "no"));
   PetscCall(HbsphDomainView(sim->D, sim->P, viewer));
   PetscFunctionReturn(0);

@@ -1,6 +1,6 @@
 /* Viscous acceleration, PHYSICS.md "Viscous step": a_v,i = sum_j mu_ij K_ij (u_j - u_i) with the pair
-   coefficient of viscous_pair.h. Walls are at rest and take the viscosity of the fluid particle they
-   interact with (mu_ij = mu_i), the fluid next to them, not their own one-sided shear rate. */
+   coefficient of viscous_pair.h. Walls are at rest; their viscosity comes from the fluid next to them,
+   not from their own one-sided shear rate (HbsphPairViscosity). */
 #include <hbsph/hbsph.h>
 
 PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av)
@@ -18,7 +18,7 @@ PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u,
       const PetscReal F = sim->N->F[q];
       if (F == 0.0) continue;
       const PetscBool fluid = HbsphIsFluid(P, j);
-      const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];
+      const PetscReal muij  = HbsphPairViscosity(sim, i, j);
       const PetscReal c     = muij * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
       for (PetscInt k = 0; k < d; k++) a[k] += c * ((fluid ? u[j * d + k] : 0.0) - u[i * d + k]);
     }

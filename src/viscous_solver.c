@@ -82,7 +82,7 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
       const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
       const PetscReal F     = sim->N->F[q];
       const PetscBool fluid = HbsphIsFluid(P, j);
-      const PetscReal muij  = fluid ? HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]) : P->mu[i];
+      const PetscReal muij  = HbsphPairViscosity(sim, i, j);
       const PetscReal c     = tdt * muij * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
       diag += c;
       if (fluid)

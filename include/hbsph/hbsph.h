@@ -17,6 +17,8 @@ typedef enum { HBSPH_VISC_SOLVER_FIXEDPOINT, HBSPH_VISC_SOLVER_JACOBI, HBSPH_VIS
 extern const char *const HbsphViscSolverPresets[];
 extern const char *const HbsphViscousSchemes[];
 extern const char *const HbsphViscosityMeans[];
+typedef enum { HBSPH_WALL_VISC_SHEPARD, HBSPH_WALL_VISC_PAIR } HbsphWallViscosity;
+extern const char *const HbsphWallViscosities[];
 
 /* The terms a scene needs; the time loop computes only those. */
 typedef struct {
@@ -61,6 +63,7 @@ struct _n_HbsphSim {
   HbsphRheologyFn     mu_fn;
   HbsphRheologyParams rheo;
   HbsphViscosityMean  visc_mean;
+  HbsphWallViscosity  wall_visc;
   PetscReal           eta2;  /* (eta h)^2 in the viscous denominator */
   PetscReal           delta; /* delta-SPH coefficient */
   PetscReal           body[HBSPH_MAX_DIM];
@@ -105,6 +108,16 @@ struct _n_HbsphSim {
   PetscInt       step_last_progress;
   char           stop_reason[256];
 };
+
+/* The pair viscosity mu_ij of fluid particle i and neighbour j (PHYSICS.md "Walls"): a wall's viscosity
+   is the Shepard average of the fluid next to it (shepard, set by HbsphComputeShearRate), or that of the
+   fluid particle it interacts with (pair: mu_ij = mu_i). Shared by the residual and the matrix. */
+static inline PetscReal HbsphPairViscosity(HbsphSim sim, PetscInt i, PetscInt j)
+{
+  const HbsphParticles *P = sim->P;
+  if (!HbsphIsFluid(P, j) && sim->wall_visc == HBSPH_WALL_VISC_PAIR) return P->mu[i];
+  return HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]);
+}
 
 /* sim.c */
 PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim);

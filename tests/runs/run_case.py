@@ -11,6 +11,8 @@ Checks (each may repeat):
   --diverge REGEX      a run that starts and then fails: non-zero exit, REGEX printed, and a
                        summary.json with status "failed" (the last good state is written)
   --same-key DIR KEY   summary.json[KEY] equals DIR/summary.json[KEY]
+  --lattice CSV TOL    the mean ux of every particle row equals the lattice model's u(y) in CSV (y,u) within
+                       TOL * max u (an independent implementation of the same discrete operator)
   --same-profile DIR TOL   profile.csv equals DIR/profile.csv row by row within TOL (max abs
                        difference over all columns relative to the column's max magnitude)
 The output directory is removed first: the test owns it.
@@ -39,6 +41,7 @@ def main():
     ap.add_argument("--diverge")
     ap.add_argument("--same-profile", nargs=2, metavar=("DIR", "TOL"))
     ap.add_argument("--same-key", nargs=2, action="append", default=[], metavar=("DIR", "KEY"))
+    ap.add_argument("--lattice", nargs=2, metavar=("CSV", "TOL"))
     ap.add_argument("args", nargs=argparse.REMAINDER)
     a = ap.parse_args()
     args = a.args[1:] if a.args[:1] == ["--"] else a.args
@@ -101,6 +104,22 @@ def main():
                 print(f"check {key} = {s.get(key)} equals {ref.get(key)} of {ref_dir}: {'ok' if ok else 'FAILED'}")
                 if not ok:
                     failures.append(f"{key} = {s.get(key)} differs from {ref.get(key)} of {ref_dir}")
+            if a.lattice:
+                h, rows = read_profile(os.path.join(a.out, "profile.csv"))
+                iy, iu = h.index("y"), h.index("ux")
+                lat = [tuple(map(float, l.split(","))) for l in open(a.lattice[0]).read().split()[1:]]
+                umax = max(u for _, u in lat)
+                worst = 0.0
+                for y, u in lat:
+                    row = [r[iu] for r in rows if abs(r[iy] - y) < 0.25 * s["dx"]]
+                    if not row:
+                        failures.append(f"no particles on the lattice row y = {y}")
+                        continue
+                    worst = max(worst, abs(sum(row) / len(row) - u) / umax)
+                tol = float(a.lattice[1])
+                print(f"check row-mean ux against the lattice model {a.lattice[0]}: worst {worst:.3e} of max u (tol {tol})")
+                if worst > tol:
+                    failures.append(f"profile differs from the lattice model by {worst:.3e} of max u > {tol}")
             if a.same_profile:
                 ref_dir, tol = a.same_profile[0], float(a.same_profile[1])
                 h1, r1 = read_profile(os.path.join(a.out, "profile.csv"))

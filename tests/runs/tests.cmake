@@ -2,6 +2,8 @@
 # Tolerances: the lattice reference of PHYSICS.md ("What a correct implementation reaches") is what these
 # operators give at steady state on this layout; each bound is that reference plus a stated margin.
 find_program(PYTHON3 python3 REQUIRED)
+# Debian's python3 (numpy, matplotlib from scripts/setup.sh), for the scripts that need numpy.
+find_program(SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 string(REPLACE ";" " " HBSPH_MPIFLAGS "${MPIEXEC_PREFLAGS}")
 set(HBSPH_RUN ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/run_case.py --hbsph $<TARGET_FILE:hbsph> --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}")
 set(HBSPH_RUN_OUT ${CMAKE_CURRENT_BINARY_DIR}/run-out)
@@ -26,11 +28,17 @@ set(BENCH -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -progress_int
 hbsph_run_test(run_newtonian_explicit_ny21 2 CHECKS --max err_l2_rel=0.03 --max err_linf_rel=0.03
   ARGS ${BENCH} -ny 21 -rheology newtonian -viscous_scheme explicit -t_final 1.5)
 
-# The HB benchmark at 11 rows to steady state, implicit, under each converging preset: lattice reference
-# 0.43 (measured 0.464 with newton): bound 0.5, i.e. the reference + 16%.
+# The HB benchmark at 11 rows to steady state, implicit, under each converging preset, against the exact
+# profile (PHYSICS.md's lattice reference 0.43; scripts/lattice_reference.py gives 0.4273 for these
+# operators with Shepard wall viscosity; measured 0.4270: bound 0.45) and against that lattice model row by
+# row (measured 5.2e-4 of max u, from weak compressibility and the steady tolerance: bound 2e-3).
+add_test(NAME lattice_reference_ny11 COMMAND ${SYSTEM_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/lattice_reference.py --ny 11 --treatment C
+  --mean arithmetic --fluid HB --no-profiles --csv ${HBSPH_RUN_OUT}/lattice_ny11_C.csv)
+set_tests_properties(lattice_reference_ny11 PROPERTIES LABELS run FIXTURES_SETUP lattice11)
 foreach(s newton picard)
-  hbsph_run_test(run_hb_${s}_ny11 2 CHECKS --max err_l2_rel=0.5 --equal steady=true --equal status=\"ok\"
-    ARGS ${BENCH} -ny 11 -visc_solver ${s})
+  hbsph_run_test(run_hb_${s}_ny11 2 CHECKS --max err_l2_rel=0.45 --equal steady=true --equal status=\"ok\"
+    --lattice ${HBSPH_RUN_OUT}/lattice_ny11_C.csv 2e-3
+    ARGS ${BENCH} -ny 11 -visc_solver ${s} FIXTURES_REQUIRED lattice11)
 endforeach()
 
 # The paper's literal fixed point at the convective time step: it must fail and say so (PHYSICS.md: it
