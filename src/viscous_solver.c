@@ -69,34 +69,41 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
   HbsphParticles *P   = sim->P;
   const PetscInt  d   = P->dim;
   const PetscReal tdt = sim->theta * sim->dt;
+  PetscInt        maxrow = 0, *cols, *ccols;
+  PetscScalar    *vals;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < P->n_fluid; i++) maxrow = PetscMax(maxrow, sim->N->offset[i + 1] - sim->N->offset[i]);
+  PetscCall(PetscMalloc3(maxrow + 1, &cols, maxrow + 1, &ccols, maxrow + 1, &vals));
   PetscCall(MatZeroEntries(A));
+  /* One row at a time (the operator acts on each component alike): the neighbours' couplings, then the
+     diagonal, set with one MatSetValues per scalar row. */
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     const PetscReal w    = P->rho[i] / sim->eos.rho0;
     PetscReal       diag = w;
+    PetscInt        n    = 0;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
-      PetscReal       rij[HBSPH_MAX_DIM];
+      PetscReal      rij[HBSPH_MAX_DIM];
       const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
-      const PetscReal F     = sim->N->F[q];
-      const PetscBool fluid = HbsphIsFluid(P, j);
-      const PetscReal muij  = HbsphPairViscosity(sim, i, j);
-      const PetscReal c     = tdt * muij * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
+      const PetscReal F  = sim->N->F[q];
+      const PetscReal c  = tdt * HbsphPairViscosity(sim, i, j) * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
       diag += c;
-      if (fluid)
-        for (PetscInt k = 0; k < d; k++) {
-          const PetscInt    row = (vs->rstart + i) * d + k, col = P->row[j] * d + k;
-          const PetscScalar v   = -c;
-          PetscCall(MatSetValues(A, 1, &row, 1, &col, &v, ADD_VALUES));
-        }
+      if (HbsphIsFluid(P, j)) {
+        cols[n]   = P->row[j];
+        vals[n++] = -c;
+      }
     }
+    cols[n]   = vs->rstart + i;
+    vals[n++] = diag;
     for (PetscInt k = 0; k < d; k++) {
       const PetscInt row = (vs->rstart + i) * d + k;
-      PetscCall(MatSetValues(A, 1, &row, 1, &row, &diag, ADD_VALUES));
+      for (PetscInt m = 0; m < n; m++) ccols[m] = cols[m] * d + k;
+      PetscCall(MatSetValues(A, 1, &row, n, ccols, vals, ADD_VALUES));
     }
   }
+  PetscCall(PetscFree3(cols, ccols, vals));
   PetscCall(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
