@@ -27,6 +27,8 @@ import argparse
 import math
 import time
 
+import os
+
 import numpy as np
 
 H = 0.5
@@ -331,6 +333,7 @@ def main():
         (key, rows), = [(k, v) for k, v in results.items()][:1]
         r = rows[0]
         lat = r["lat"]
+        os.makedirs(os.path.dirname(os.path.abspath(args.csv)), exist_ok=True)
         with open(args.csv, "w") as f:
             f.write("y,u\n")
             for yy, uu in zip(lat.y[lat.fidx], r["u"]):
