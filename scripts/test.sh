@@ -12,7 +12,8 @@ ctest --test-dir build --output-on-failure -j 2 "$@"
 if [ "${CI:-}" = "true" ] || [ "${HBSPH_TEST_SANITIZE:-0}" = "1" ]; then
   BUILD_DIR=build-asan HBSPH_SANITIZE=ON bash scripts/setup.sh
   # LeakSanitizer is off: Open MPI's components keep allocations until exit (not ours); leaks of hbsph's
-  # own code are checked by valgrind (tests valgrind_*), which the sanitizer run leaves out.
+  # own code are checked by valgrind (tests valgrind_*). The sanitizer run leaves those and the study
+  # smoke run (the Python drivers, already run above) out.
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  ctest --test-dir build-asan --output-on-failure -j 2 -LE memcheck "$@"
+  ctest --test-dir build-asan --output-on-failure -j 2 -LE "memcheck|study" "$@"
 fi

@@ -29,3 +29,4 @@ endforeach()
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/mpi/tests.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/runs/tests.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/study/tests.cmake OPTIONAL)
