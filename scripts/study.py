@@ -48,6 +48,9 @@ SOLVERS = {
     "newton_hypre": (["-viscous_scheme", "implicit", "-visc_solver", "newton", "-pc_type", "hypre"], True),
 }
 REFERENCE = ("newton", 1.0)  # the benchmark's own setting (inputs/poiseuille.opts)
+# A run whose relative error exceeds this is counted unstable even if hbsph has not (yet) stopped it:
+# the fluid at rest has error 1, so such a run is moving away from the answer, not towards it.
+UNSTABLE_ERR = 1.5
 
 
 def read_options_file(path):
@@ -121,6 +124,10 @@ class Runner:
                 list(opts) + ["-output_dir", d]
             self.log(f"[run] {name}: {' '.join(opts)}" + (f" (limit {limit:g} s)" if limit else ""))
             t0 = time.time()
+            try:
+                load_start = os.getloadavg()[0]
+            except OSError:
+                load_start = None
             p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                  env=self.env, start_new_session=True)
             timed_out = False
@@ -135,6 +142,8 @@ class Runner:
                 f.write(out)
             rec = make_record(name, d, cmd, list(opts), p.returncode, timed_out, limit, elapsed, out)
             rec["studies"] = [study]
+            rec["load_at_start"] = load_start
+            rec["finished_at"] = datetime.datetime.now().strftime("%Y-%m-%d %H:%M:%S")
             with open(recfile, "w") as f:
                 json.dump(rec, f, indent=1)
             self.log(f"      -> {rec['status']}" + (f" ({rec['stop_reason']})" if rec["stop_reason"] else "") +
@@ -542,8 +551,12 @@ def study_stiff(a, R, out):
             name = f"stiff_ny{a.stiff_ny}_{label.replace('=', '')}_{solver}" + (f"_th{th:g}" if th is not None else "")
             rec = R.run(name, case_opts(a.stiff_ny, solver, th if th is not None else 1.0, a.stiff_common, extra),
                         a.stiff_budget.get(solver, a.stiff_timeout), "stiff")
-            stable = rec["status"] in ("ok", "time limit")
-            if rec["status"] == "ok":
+            blowing_up = rec["err_l2"] is not None and rec["err_l2"] > UNSTABLE_ERR
+            stable = rec["status"] in ("ok", "time limit") and not blowing_up
+            if blowing_up and rec["status"] in ("ok", "time limit"):
+                verdict = (f"UNSTABLE: no divergence detected yet, but the error grew to {L.fmt(rec['err_l2'])} "
+                           f"(worse than the fluid at rest) by t = {L.fmt(rec['t'])}, dt {L.fmt(rec['dt_last'])}")
+            elif rec["status"] == "ok":
                 verdict = "stable, steady" if rec["steady"] else "stable to t_final"
             elif rec["status"] == "time limit":
                 verdict = f"stable until the time limit (t = {L.fmt(rec['t'])})"
@@ -673,18 +686,32 @@ def machine_info():
         load = None
     try:
         commit = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True).stdout.strip()
-        commit += " (with uncommitted changes)" if dirty else ""
+        dirty = subprocess.run(["git", "-C", REPO, "status", "--porcelain", "--untracked-files=no", "--", "src", "include",
+                                "CMakeLists.txt"], capture_output=True, text=True).stdout.strip()
+        commit += " (with uncommitted changes in src/, include/)" if dirty else ""
     except OSError:
         commit = "?"
     return {"nproc": os.cpu_count(), "cpu": cpu, "load": load, "host": platform.node(), "commit": commit,
             "python": platform.python_version(), "date": datetime.datetime.now().strftime("%Y-%m-%d %H:%M")}
 
 
+def grew_note(end, emin):
+    """A note where a run's error grew well past its minimum (it moved away from the answer)."""
+    if end is not None and emin is not None and emin > 0 and end > 2 * emin:
+        return f"error grew from its minimum {emin:.3g} to {end:.3g}; "
+    return ""
+
+
+def binary_time(path):
+    try:
+        return datetime.datetime.fromtimestamp(os.path.getmtime(path)).strftime("%Y-%m-%d %H:%M")
+    except OSError:
+        return "?"
+
+
 def write_doc(a, out, res, meta, doc):
     docdir = os.path.dirname(os.path.abspath(doc))
-    figdir = os.path.join(docdir, "results")
+    figdir = os.path.join(docdir, "figures")  # (a folder named results/ is git-ignored)
     os.makedirs(figdir, exist_ok=True)
 
     def fig(fn):
@@ -692,7 +719,7 @@ def write_doc(a, out, res, meta, doc):
         if not os.path.exists(src):
             return ""
         shutil.copy(src, os.path.join(figdir, fn))
-        return f"![{fn}](results/{fn})\n"
+        return f"![{fn}](figures/{fn})\n"
 
     f = L.fmt
     m = meta["machine"]
@@ -705,10 +732,15 @@ def write_doc(a, out, res, meta, doc):
              "## Machine and run", "",
              md_table(["what", "value"], [
                  ["date", m["date"]], ["CPU", m["cpu"]], ["cores (nproc)", m["nproc"]],
-                 ["load average at start (1, 5, 15 min)", ", ".join(f"{v:.2f}" for v in m["load"]) if m["load"] else "?"],
+                 ["load average at the start of this invocation (1, 5, 15 min)", ", ".join(f"{v:.2f}" for v in m["load"]) if m["load"] else "?"],
                  ["load average at end", ", ".join(f"{v:.2f}" for v in meta["load_end"]) if meta.get("load_end") else "?"],
-                 ["hbsph commit", m["commit"]], ["ranks per run", a.ranks],
-                 ["study wall time", f"{meta['elapsed']:.0f} s"], ["runs", meta["n_runs"]],
+                 ["repository commit", m["commit"]],
+                 ["hbsph binary", f"{os.path.relpath(a.hbsph, REPO)}, built {binary_time(a.hbsph)}"], ["ranks per run", a.ranks],
+                 ["runs", meta["n_runs"]],
+                 ["runs made", meta["runs_span"]],
+                 ["wall time of all runs (sum)", f"{meta['run_seconds']:.0f} s"],
+                 ["mean 1-min load average at the start of a run", f(meta["mean_load"], ".2f") if meta["mean_load"] is not None else "not recorded"],
+                 ["this invocation", f"{meta['elapsed']:.0f} s, {meta['n_reused']} runs read back (--resume)"],
                  ["resolutions: convergence", " ".join(str(v) for v in a.ny)],
                  ["resolutions: work-precision", " ".join(str(v) for v in a.wp_ny)],
                  ["per-run time limit", f"{a.timeout:g} s" + "".join(f"; {k}: {v:g} s" for k, v in a.budget.items())],
@@ -743,11 +775,18 @@ def write_doc(a, out, res, meta, doc):
     st = res.get("stiff")
     if st:
         for lab in st["labels"]:
-            ok = [c for c in st["cases"] if (c, lab) in st["matrix"] and st["matrix"][(c, lab)]["status"] == "ok"]
-            lim = [c for c in st["cases"] if (c, lab) in st["matrix"] and st["matrix"][(c, lab)]["status"] == "time limit"]
-            bad = [c for c in st["cases"] if (c, lab) in st["matrix"] and st["matrix"][(c, lab)]["status"] not in ("ok", "time limit")]
-            lines.append(f"- **{lab}** (stiff/extreme cases at ny = {a.stiff_ny}): finished stably: {', '.join(ok) or 'none'}; "
-                         f"stable until the time limit: {', '.join(lim) or 'none'}; failed: {', '.join(bad) or 'none'}.")
+            cls = {"ok": [], "time limit": [], "unstable": [], "failed": []}
+            for c in st["cases"]:
+                r = st["matrix"].get((c, lab))
+                if r is None:
+                    continue
+                up = r["err_l2"] is not None and r["err_l2"] > UNSTABLE_ERR
+                key = r["status"] if r["status"] in ("ok", "time limit") and not up else ("unstable" if up else "failed")
+                cls[key].append(c)
+            lines.append(f"- **{lab}** (stiff/extreme cases at ny = {a.stiff_ny}): finished stably: {', '.join(cls['ok']) or 'none'}; "
+                         f"stable until the time limit: {', '.join(cls['time limit']) or 'none'}; "
+                         f"unstable (error above {UNSTABLE_ERR:g}, not stopped): {', '.join(cls['unstable']) or 'none'}; "
+                         f"failed (diverged or solver failure): {', '.join(cls['failed']) or 'none'}.")
     lines.append("")
     if conv:
         lines += ["## 1. Convergence", "",
@@ -770,7 +809,8 @@ def write_doc(a, out, res, meta, doc):
                   md_table(["ny", "solver", "theta", "status", "steps", "t reached", "dt last", "wall (s)", "L2 end", "L2 min",
                             "snes/step", "ksp/step", "reason"],
                            [[r[0], r[1], r[2], r[3], f(r[5]), f(r[6], ".4g"), f(r[7]), f(r[8], ".3g"), f(r[9], ".4g"),
-                             f(r[10], ".4g"), f(r[11], ".3g"), f(r[12], ".3g"), (r[4] or "")[:90]] for r in wp["rows"]]), ""]
+                             f(r[10], ".4g"), f(r[11], ".3g"), f(r[12], ".3g"), grew_note(r[9], r[10]) + (r[4] or "")[:90]]
+                            for r in wp["rows"]]), ""]
         lines += ["Wall time to reach each target error (`-`: not reached):", "",
                   md_table(["ny", "target", "solver", "wall to target (s)", "status"],
                            [[r[0], f(r[2], ".4g"), r[3], f(r[4], ".3g"), r[5]] for r in wp["targets"]]), ""]
@@ -799,7 +839,9 @@ def write_doc(a, out, res, meta, doc):
                 metric = f"e={f(r['err_l2'])}" if r["err_l2"] is not None else f"max|u|={f(r['umax'])}"
                 its = f", {f(r['snes_per_step'], '.3g')}/{f(r['ksp_per_step'], '.3g')} its" if r["snes_per_step"] else ""
                 dt = f", dt {f(r['dt_last'])}" if r["dt_last"] is not None else ""
-                if r["status"] == "ok":
+                if r["err_l2"] is not None and r["err_l2"] > UNSTABLE_ERR and r["status"] in ("ok", "time limit"):
+                    row.append(f"**UNSTABLE** ({r['status']}, t={f(r['t'])}) {metric}{its}{dt}")
+                elif r["status"] == "ok":
                     row.append(f"ok {metric}{its}{dt}, {f(r['wall'], '.3g')} s")
                 elif r["status"] == "time limit":
                     row.append(f"stable to limit, t={f(r['t'])} {metric}{dt}")
@@ -810,7 +852,7 @@ def write_doc(a, out, res, meta, doc):
                   "wall time. Details and failure reasons: `stiff.csv`.", "", md_table(hdr, body), ""]
         fails = [r for r in st["rows"] if not r[5]]
         if fails:
-            lines += ["Failures:", "", md_table(["case", "solver", "theta", "reason"],
+            lines += ["Failures and instabilities:", "", md_table(["case", "solver", "theta", "reason"],
                                                 [[r[1], r[2], r[3], r[6][:160]] for r in fails]), ""]
         lines += [fig(x) for x in st["figs"]] + [""]
     yl = res.get("yield")
@@ -952,6 +994,14 @@ def main(argv=None):
         print(f"study {name}: {timings[name]:.1f} s", flush=True)
     meta["elapsed"] = time.time() - t0
     meta["n_runs"] = len(R.records)
+    meta["n_reused"] = sum(1 for r in R.records if r.get("resumed"))
+    meta["run_seconds"] = sum(r["elapsed"] or 0 for r in R.records)
+    loads = [r["load_at_start"] for r in R.records if r.get("load_at_start") is not None]
+    meta["mean_load"] = sum(loads) / len(loads) if loads else None
+    mt = sorted(os.path.getmtime(os.path.join(r["dir"], "study_run.json")) for r in R.records
+                if os.path.exists(os.path.join(r["dir"], "study_run.json")))
+    meta["runs_span"] = (" to ".join(datetime.datetime.fromtimestamp(v).strftime("%Y-%m-%d %H:%M") for v in (mt[0], mt[-1]))
+                         if mt else "?")
     try:
         meta["load_end"] = os.getloadavg()
     except OSError:

@@ -42,14 +42,15 @@ def main(d):
     md = []
     head = ["", *[f"{sc} np={n}" for sc, n in cols]]
     s0 = next(iter(runs.values()))[0] or {}
-    md.append(f"ny = {s0.get('ny')}, {s0.get('n_total')} particles ({s0.get('n_fluid')} fluid), "
-              f"{s0.get('steps')} steps per run.")
+    md.append(f"ny = {s0.get('ny')}, {s0.get('n_total')} particles ({s0.get('n_fluid')} fluid).")
     md.append("")
 
     def row(label, fn):
         return [label] + [fn(*runs[c]) for c in cols]
     summary_rows = [
         row("status", lambda s, lg: (s or {}).get("status", "no summary")),
+        row("stop reason", lambda s, lg: (s or {}).get("stop_reason", "")),
+        row("steps", lambda s, lg: (s or {}).get("steps")),
         row("time loop wall (s)", lambda s, lg: f((s or {}).get("wall_seconds"), ".4g")),
         row("particle-steps/s", lambda s, lg: f((s or {}).get("particle_steps_per_second"), ".4g")),
         row("dt (s)", lambda s, lg: f((s or {}).get("dt_last"), ".3g")),
