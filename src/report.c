@@ -37,7 +37,8 @@ PetscErrorCode HbsphSimComputeError(HbsphSim sim, PetscReal *l2, PetscReal *linf
 }
 
 /* A progress line on rank 0 about every 2 s of wall time (or every -progress_interval steps); the
-   decision uses the wall time agreed by all ranks, so the collective error computation stays collective. */
+   decision uses the wall time all ranks agreed on in the step's diagnostics allreduce, so the collective
+   error computation stays collective without a reduction of its own every step. */
 PetscErrorCode HbsphReportProgress(HbsphSim sim, PetscBool force)
 {
   PetscLogDouble now, gnow;
@@ -49,10 +50,7 @@ PetscErrorCode HbsphReportProgress(HbsphSim sim, PetscBool force)
   if (!force) {
     if (sim->progress_interval > 0) {
       if (sim->step % sim->progress_interval) PetscFunctionReturn(0);
-    } else {
-      PetscCall(MPIU_Allreduce(&now, &gnow, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
-      if (gnow - (sim->wall_last_progress - sim->wall_start) < 2.0) PetscFunctionReturn(0);
-    }
+    } else if (sim->wall_agreed - (sim->wall_last_progress - sim->wall_start) < 2.0) PetscFunctionReturn(0); /* agreed in StepDiagnostics' allreduce */
   }
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_REPORT, 0, 0, 0, 0));
   PetscCall(MPIU_Allreduce(&now, &gnow, 1, MPI_DOUBLE, MPI_MAX, sim->comm));

@@ -122,9 +122,12 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
   const PetscInt  d = P->dim;
-  PetscReal       loc[4] = {0, 0, 0, (PetscReal)HbsphSignalPending()}, glob[4];
+  PetscReal       loc[5] = {0, 0, 0, (PetscReal)HbsphSignalPending(), 0}, glob[5];
+  PetscLogDouble  now;
 
   PetscFunctionBeginUser;
+  PetscCall(PetscTime(&now));
+  loc[4] = (PetscReal)(now - sim->wall_start);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal u2 = 0, a2 = 0;
     for (PetscInt k = 0; k < d; k++) {
@@ -135,7 +138,8 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
     loc[1] = PetscMax(loc[1], a2);
     loc[2] = PetscMax(loc[2], P->mu[i]);
   }
-  PetscCall(MPIU_Allreduce(loc, glob, 4, MPIU_REAL, MPIU_MAX, sim->comm));
+  PetscCall(MPIU_Allreduce(loc, glob, 5, MPIU_REAL, MPIU_MAX, sim->comm));
+  sim->wall_agreed = glob[4]; /* the wall time all ranks agree on, for the progress decision */
   sim->umax        = PetscSqrtReal(glob[0]);
   sim->amax        = PetscSqrtReal(glob[1]);
   sim->mumax       = glob[2];
