@@ -115,6 +115,9 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->rho_band = 0.5;
   PetscCall(PetscOptionsReal("-rho_band", "Stop as diverged when a fluid density leaves rho0 (1 +- this)", "", sim->rho_band, &sim->rho_band, NULL));
   PetscCheck(sim->rho_band > 0.0 && sim->rho_band < 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-rho_band %g is out of range: allowed (0, 1)", (double)sim->rho_band);
+  sim->mach_max = 1.0;
+  PetscCall(PetscOptionsReal("-mach_max", "Stop as diverged when the largest fluid speed exceeds this times c0 (weak compressibility assumes Mach <= 0.1)", "", sim->mach_max, &sim->mach_max, NULL));
+  CHECK_POSITIVE("-mach_max", sim->mach_max);
   sim->dt_floor = 1e-12;
   PetscCall(PetscOptionsReal("-dt_floor", "Stop as diverged when the time step falls below this (s)", "", sim->dt_floor, &sim->dt_floor, NULL));
   CHECK_POSITIVE("-dt_floor", sim->dt_floor);

@@ -46,8 +46,10 @@ static PetscErrorCode UpdateNeighbourhood(HbsphSim sim, PetscBool force)
   PetscFunctionReturn(0);
 }
 
-/* Is the state sane? NaN or Inf, a density out of the band around rho0, or a fluid particle on the wrong
-   side of a wall make the run stop with a message naming the cause (a diverging run says so). */
+/* Is the state sane? NaN or Inf, a density out of the band around rho0, a fluid particle on the wrong
+   side of a wall, or a speed above -mach_max times c0 (sim->umax, the global maximum of this step's
+   diagnostics: a run that grows without bound while staying finite, whose CFL step then shrinks with
+   1/|u|) make the run stop with a message naming the cause (a diverging run says so). */
 static PetscErrorCode CheckState(HbsphSim sim, char *why, size_t len)
 {
   HbsphParticles *P = sim->P;
@@ -65,6 +67,8 @@ static PetscErrorCode CheckState(HbsphSim sim, char *why, size_t len)
   if (gbad[0]) PetscCall(PetscSNPrintf(why, len, "non-finite velocity or position of %" PetscInt_FMT " particle(s)", gbad[0]));
   else if (gbad[1]) PetscCall(PetscSNPrintf(why, len, "density of %" PetscInt_FMT " particle(s) outside rho0 (1 +- %g) (-rho_band)", gbad[1], (double)sim->rho_band));
   else if (gbad[2]) PetscCall(PetscSNPrintf(why, len, "%" PetscInt_FMT " fluid particle(s) crossed a wall", gbad[2]));
+  else if (sim->umax > sim->mach_max * sim->eos.c0)
+    PetscCall(PetscSNPrintf(why, len, "the largest speed %g exceeds -mach_max %g times c0 = %g (Mach %g; weak compressibility needs Mach <= 0.1)", (double)sim->umax, (double)sim->mach_max, (double)sim->eos.c0, (double)(sim->umax / sim->eos.c0)));
   PetscFunctionReturn(0);
 }
 

@@ -78,8 +78,14 @@ add_test(NAME bad_output_exists COMMAND ${HBSPH_RUN} --ranks 2 --keep-out --out 
 set_tests_properties(bad_output_exists PROPERTIES LABELS run TIMEOUT 120 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}" FIXTURES_REQUIRED ranks1)
 
 # Divergence: a deliberately unstable fixed time step is caught, named, and the last good state kept.
-hbsph_run_test(run_diverges 2 CHECKS "--diverge=diverged.*(non-finite|density|crossed a wall)"
+hbsph_run_test(run_diverges 2 CHECKS "--diverge=diverged.*(non-finite|density|crossed a wall|exceeds -mach_max)"
   ARGS ${BENCH} -ny 11 -rheology newtonian -viscous_scheme explicit -dt 0.05 -t_final 5)
+# A run that grows while staying finite (n = 0.2 under Newton reaches 700x the exact speed, its CFL step
+# shrinking with 1/|u|) is stopped by the Mach check: here the limit is set below the benchmark's own
+# steady Mach number (0.6 / 10.67 = 0.056 at 11 rows), so the check must fire during start-up.
+hbsph_run_test(run_diverges_mach 2 CHECKS "--diverge=diverged.*largest speed .* exceeds -mach_max 0.03"
+  ARGS ${BENCH} -ny 11 -mach_max 0.03)
+hbsph_run_test(bad_mach_max 2 CHECKS "--fail=-mach_max 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -mach_max 0)
 
 # Restart: 2N steps equal N steps, checkpoint, restart, N steps, bitwise on the same ranks.
 hbsph_run_test(restart_straight 2 ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 FIXTURES_SETUP restart_a)
