@@ -40,7 +40,9 @@ MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
 # the *_hypre variants swap the AMG for BoomerAMG (a "good Krylov/AMG choice" to compare against gamg).
 SOLVERS = {
     "explicit": (["-viscous_scheme", "explicit"], False),
-    "fixedpoint": (["-viscous_scheme", "implicit", "-visc_solver", "fixedpoint"], True),
+    # the paper's literal fixed point converges only below about the explicit viscous limit (at the
+    # convective step it fails at once: ctest run_hb_fixedpoint_fails), so it runs at that step
+    "fixedpoint": (["-viscous_scheme", "implicit", "-visc_solver", "fixedpoint", "-dt_viscous_limit"], True),
     "jacobi": (["-viscous_scheme", "implicit", "-visc_solver", "jacobi"], True),
     "picard": (["-viscous_scheme", "implicit", "-visc_solver", "picard"], True),
     "newton": (["-viscous_scheme", "implicit", "-visc_solver", "newton"], True),
@@ -234,9 +236,9 @@ def case_opts(ny, solver, theta, common, extra=()):
     if uses_theta:
         o += ["-visc_theta", f"{theta:g}"]
     o += list(common) + list(extra)
-    if solver in ("jacobi", "fixedpoint"):
+    if solver == "jacobi":
         o += ["-progress_interval", "1"]  # slow steps: a point per step
-    elif solver == "explicit":
+    elif solver in ("explicit", "fixedpoint"):  # many small steps
         o += ["-progress_interval", str(COMMON["explicit_progress"])]
     else:
         o += ["-progress_interval", str(COMMON["progress"])]
@@ -383,7 +385,7 @@ def study_workprec(a, R, out):
             thetas = a.thetas if SOLVERS[solver][1] else [None]
             for th in thetas:
                 name = f"wp_ny{ny}_{solver}" + (f"_th{th:g}" if th is not None else "")
-                rec = R.run(name, case_opts(ny, solver, th if th is not None else 1.0, a.common), limit_for(a, solver), "workprec")
+                rec = R.run(name, case_opts(ny, solver, th if th is not None else 1.0, a.wp_common), limit_for(a, solver), "workprec")
                 recs.append((solver, th, rec))
                 hist = rec["history"]
                 emin = min([e for e in hist["err"] if e is not None and math.isfinite(e)], default=None)
@@ -802,8 +804,10 @@ def write_doc(a, out, res, meta, doc):
     if wp:
         lines += ["## 2. Error against wall time", "",
                   "Each solver from rest, error against wall time from `error_history.csv` (or, for a run stopped at its "
-                  "time limit, its progress lines); an x ends a run that failed or was stopped. Explicit viscosity runs at "
-                  "the time step hbsph chooses for it (its viscous limit, `-cvisc`); a grey diamond is an extrapolation.", ""]
+                  "time limit, its progress lines); an x ends a run that failed or was stopped. Explicit viscosity and the "
+                  "literal fixed point run at the viscous limit of the time step (`-cvisc`, `-dt_viscous_limit`: the fixed "
+                  "point does not converge at the convective step, ctest `run_hb_fixedpoint_fails`); the other implicit "
+                  "solvers at the convective step; a grey diamond is an extrapolation.", ""]
         lines += [fig(x) for x in wp["figs"]] + [""]
         lines += ["Runs (iterations are per time step: nonlinear `snes`, linear `ksp`):", "",
                   md_table(["ny", "solver", "theta", "status", "steps", "t reached", "dt last", "wall (s)", "L2 end", "L2 min",
@@ -889,17 +893,22 @@ def parse_budget(items):
 MODES = {
     # smoke: every path once on tiny cases, a few minutes on 2 cores
     "smoke": dict(ny=[11, 21], wp_ny=[11], solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], thetas=[0.5, 1.0],
-                  t_final=0.1, timeout=60.0, budget=["explicit=4", "jacobi=4"], stiff_ny=11, stiff_budget=["explicit=4", "jacobi=4"],
+                  t_final=0.1, timeout=60.0, budget=["explicit=4", "fixedpoint=4", "jacobi=4"], stiff_ny=11,
+                  stiff_budget=["explicit=4", "fixedpoint=4", "jacobi=4"],
                   stiff_solvers=["explicit", "fixedpoint", "newton"], stiff_thetas=[1.0], stiff_timeout=30.0,
                   gamma0=[1e-1, 1e-8], tau0=[0.0, 3.0], nflow=[0.2, 2.0], limits=True,
                   yield_ny=11, yield_times=[0.02], progress=10, explicit_progress=100, target_factors=[1.05, 1.5],
                   stiff_t_final=0.05),
     # full: the study of the issue
-    "full": dict(ny=[11, 21, 41, 81], solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], thetas=[0.5, 1.0],
-                 t_final=None, timeout=3600.0, budget=["explicit=600", "jacobi=600"], stiff_ny=21,
-                 stiff_budget=["explicit=60", "jacobi=60"],
+    # full: the study of the issue, about 2 hours on an idle 2-core machine. Work-precision runs stop at
+    # t = 4 s (the benchmark is steady by t = 2.4 s at every resolution; theta = 1/2 never is) and at 81
+    # rows only the convergence run is made (explicit viscosity would need ~1e8 steps of 2e-8 s there).
+    "full": dict(ny=[11, 21, 41, 81], wp_ny=[11, 21, 41], solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"],
+                 thetas=[0.5, 1.0], t_final=None, wp_t_final=4.0, timeout=3600.0,
+                 budget=["explicit=300", "fixedpoint=300", "jacobi=120"], stiff_ny=11,
+                 stiff_budget=["explicit=30", "fixedpoint=30", "jacobi=30"],
                  stiff_solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], stiff_thetas=[1.0],
-                 stiff_timeout=1200.0, gamma0=[1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
+                 stiff_timeout=300.0, gamma0=[1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
                  tau0=[0.0, 0.5, 1.0, 2.0, 2.4, 2.5, 3.0], nflow=[0.2, 0.5, 1.0, 1.5, 2.0], limits=True,
                  yield_ny=41, yield_times=[0.02, 0.1, 0.5], progress=10, explicit_progress=0, target_factors=[1.05, 2.0],
                  stiff_t_final=None),
@@ -921,6 +930,7 @@ def main(argv=None):
     ap.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), help="solvers of the work-precision study")
     ap.add_argument("--thetas", type=float, nargs="+", help="theta values of the implicit solvers")
     ap.add_argument("--t-final", type=float, help="-t_final of every run (default: the options file's, to steady state)")
+    ap.add_argument("--wp-t-final", type=float, help="-t_final of the work-precision runs (default --t-final)")
     ap.add_argument("--timeout", type=float, help="wall-time limit of one run (s); a run stopped there is recorded as 'time limit'")
     ap.add_argument("--budget", nargs="*", metavar="SOLVER=SECONDS",
                     help="per-solver wall-time limits in the work-precision study (explicit viscosity and the Jacobi sweep are "
@@ -976,6 +986,9 @@ def main(argv=None):
     a.common = common
     COMMON["progress"] = a.progress
     COMMON["explicit_progress"] = a.explicit_progress
+    a.wp_common = list(common)
+    if a.wp_t_final is not None:  # later options override earlier ones
+        a.wp_common += ["-t_final", f"{a.wp_t_final:g}"]
     a.stiff_common = list(common)
     if a.stiff_t_final is not None:  # later options override earlier ones
         a.stiff_common += ["-t_final", f"{a.stiff_t_final:g}"]

@@ -107,8 +107,10 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsReal("-cforce", "Force number C_f in dt <= C_f sqrt(h/|a|max)", "", sim->cforce, &sim->cforce, NULL));
   CHECK_POSITIVE("-cforce", sim->cforce);
   sim->cvisc = 0.125;
-  PetscCall(PetscOptionsReal("-cvisc", "Viscous number C_v in dt <= C_v rho h^2/mu_max (explicit viscosity only)", "", sim->cvisc, &sim->cvisc, NULL));
+  PetscCall(PetscOptionsReal("-cvisc", "Viscous number C_v in dt <= C_v rho h^2/mu_max (see -dt_viscous_limit)", "", sim->cvisc, &sim->cvisc, NULL));
   CHECK_POSITIVE("-cvisc", sim->cvisc);
+  sim->dt_visc_limit = (PetscBool)(sim->scheme == HBSPH_VISCOUS_EXPLICIT);
+  PetscCall(PetscOptionsBool("-dt_viscous_limit", "Include C_v rho h^2/mu_max in the time-step rule (default: with explicit viscosity only; the literal fixed point -visc_solver fixedpoint converges only below about this step)", "", sim->dt_visc_limit, &sim->dt_visc_limit, NULL));
   sim->dt_fixed = 0.0;
   PetscCall(PetscOptionsReal("-dt", "Fixed time step (s); 0 chooses it from the limits above every step", "", sim->dt_fixed, &sim->dt_fixed, NULL));
   CHECK_NONNEG("-dt", sim->dt_fixed);

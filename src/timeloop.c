@@ -6,7 +6,8 @@
    The loop computes only the terms the scene asked for, and does not know which scene it runs. */
 #include <hbsph/hbsph.h>
 
-/* dt = min(C_cfl h/(c0 + |u|max), C_f sqrt(h/|a|max) [, C_v rho0 h^2 / mu_max if viscosity is explicit]) */
+/* dt = min(C_cfl h/(c0 + |u|max), C_f sqrt(h/|a|max) [, C_v rho0 h^2 / mu_max with -dt_viscous_limit, the
+   default for explicit viscosity]) */
 PetscErrorCode HbsphSimComputeDt(HbsphSim sim)
 {
   PetscReal dt;
@@ -18,7 +19,7 @@ PetscErrorCode HbsphSimComputeDt(HbsphSim sim)
   }
   dt = sim->cfl * sim->h / (sim->eos.c0 + sim->umax);
   if (sim->amax > 0.0) dt = PetscMin(dt, sim->cforce * PetscSqrtReal(sim->h / sim->amax));
-  if (sim->terms.viscosity && sim->scheme == HBSPH_VISCOUS_EXPLICIT && sim->mumax > 0.0) dt = PetscMin(dt, sim->cvisc * sim->eos.rho0 * sim->h * sim->h / sim->mumax);
+  if (sim->terms.viscosity && sim->dt_visc_limit && sim->mumax > 0.0) dt = PetscMin(dt, sim->cvisc * sim->eos.rho0 * sim->h * sim->h / sim->mumax);
   sim->dt = dt;
   PetscFunctionReturn(0);
 }

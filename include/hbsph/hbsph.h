@@ -79,6 +79,7 @@ struct _n_HbsphSim {
   PetscReal          umax, amax, mumax, rate; /* diagnostics of the last step; rate: steady criterion */
   PetscReal          rho_band;                /* stop when |rho/rho0 - 1| exceeds this */
   PetscReal          mach_max;                /* stop when the largest fluid speed exceeds this times c0 */
+  PetscBool          dt_visc_limit;           /* include C_v rho0 h^2/mu_max in the time-step rule */
   PetscReal          dt_scale;                /* reduction of dt after failed solves, recovering over steps */
   PetscReal         *xsave, *rhosave;         /* the last good state (with P->uold) */
   PetscInt           cap_save;

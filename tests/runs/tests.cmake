@@ -45,6 +45,10 @@ endforeach()
 # contracts only below the explicit viscous limit), leaving the last good state written.
 hbsph_run_test(run_hb_fixedpoint_fails 2 CHECKS "--diverge=viscous solve failed.*explicit viscous limit"
   ARGS ${BENCH} -ny 11 -visc_solver fixedpoint -visc_retries 2 -t_final 0.1)
+# ... and converges with the viscous limit in the time-step rule: dt = C_v rho0 h^2 / mu_max with
+# mu_max = k gd0^(n-1) + tau0/gd0 = 515.81 Pa s (the plug), h = 0.075: 1.36314e-6 s (closed form, to 1e-4).
+hbsph_run_test(run_hb_fixedpoint_viscous_dt 2 CHECKS --max dt_last=1.36328e-6 --min dt_last=1.36301e-6 --max snes_per_step=50
+  ARGS ${BENCH} -ny 11 -visc_solver fixedpoint -dt_viscous_limit -visc_retries 0 -max_steps 40)
 
 # 1 and 2 ranks give the same profile to round-off (different summation order; 1e-9 of the column max).
 # The nonlinear and linear solves are converged tightly here, so that what remains is the summation order.
