@@ -98,6 +98,14 @@ hbsph_run_test(restart_second_half 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/rest
   --same-key ${HBSPH_RUN_OUT}/restart_straight snes_iterations --same-key ${HBSPH_RUN_OUT}/restart_straight ksp_iterations
   ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 -restart ${HBSPH_RUN_OUT}/restart_first_half/checkpoint_00000030.h5
   FIXTURES_REQUIRED "restart_a;restart_b")
+# ... and on another number of ranks (the checkpoint is read by global id, then partitioned anew): a
+# 2-rank checkpoint restarted on 1 rank against 60 steps straight on 1 rank, with the tight solves of
+# run_ranks2_ny11, so that only the summation order differs and its bound applies.
+hbsph_run_test(restart_tight_straight 1 ARGS ${BENCH} -ny 11 -max_steps 60 ${TIGHT} FIXTURES_SETUP restart_c)
+hbsph_run_test(restart_tight_first_half 2 ARGS ${BENCH} -ny 11 -max_steps 30 -checkpoint_interval 30 ${TIGHT} FIXTURES_SETUP restart_d)
+hbsph_run_test(restart_other_ranks 1 CHECKS --same-profile ${HBSPH_RUN_OUT}/restart_tight_straight 1e-9
+  ARGS ${BENCH} -ny 11 -max_steps 60 ${TIGHT} -restart ${HBSPH_RUN_OUT}/restart_tight_first_half/checkpoint_00000030.h5
+  FIXTURES_REQUIRED "restart_c;restart_d")
 
 # A kill during a write leaves every checkpoint under its final name complete, and the newest restarts.
 add_test(NAME kill_during_write COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/kill_during_write.py --hbsph $<TARGET_FILE:hbsph>
