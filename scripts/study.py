@@ -900,15 +900,15 @@ MODES = {
                   yield_ny=11, yield_times=[0.02], progress=10, explicit_progress=100, target_factors=[1.05, 1.5],
                   stiff_t_final=0.05),
     # full: the study of the issue
-    # full: the study of the issue, about 2 hours on an idle 2-core machine. Work-precision runs stop at
+    # full: the study of the issue, about 1.5 hours on an idle 2-core machine. Work-precision runs stop at
     # t = 4 s (the benchmark is steady by t = 2.4 s at every resolution; theta = 1/2 never is) and at 81
     # rows only the convergence run is made (explicit viscosity would need ~1e8 steps of 2e-8 s there).
     "full": dict(ny=[11, 21, 41, 81], wp_ny=[11, 21, 41], solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"],
                  thetas=[0.5, 1.0], t_final=None, wp_t_final=4.0, timeout=3600.0,
-                 budget=["explicit=300", "fixedpoint=300", "jacobi=120"], stiff_ny=11,
-                 stiff_budget=["explicit=30", "fixedpoint=30", "jacobi=30"],
+                 budget=["explicit=300", "fixedpoint=120", "jacobi=60", "picard=600", "newton=600"], stiff_ny=11,
+                 stiff_budget=["explicit=20", "fixedpoint=20", "jacobi=20"],
                  stiff_solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], stiff_thetas=[1.0],
-                 stiff_timeout=300.0, gamma0=[1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
+                 stiff_timeout=120.0, gamma0=[1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
                  tau0=[0.0, 0.5, 1.0, 2.0, 2.4, 2.5, 3.0], nflow=[0.2, 0.5, 1.0, 1.5, 2.0], limits=True,
                  yield_ny=41, yield_times=[0.02, 0.1, 0.5], progress=10, explicit_progress=0, target_factors=[1.05, 2.0],
                  stiff_t_final=None),

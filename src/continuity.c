@@ -35,13 +35,11 @@ static PetscBool Invert(PetscInt d, const PetscReal *M, PetscReal *Minv)
   return PETSC_TRUE;
 }
 
-PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
+HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
-  const PetscInt  d = P->dim;
 
-  PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal M[9] = {0}, Minv[9], g[HBSPH_MAX_DIM] = {0, 0, 0};
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
@@ -49,7 +47,7 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
       if (!HbsphIsFluid(P, j)) continue;
       PetscReal rji[HBSPH_MAX_DIM];
       (void)HbsphPairSeparation(d, &P->x[j * d], &P->x[i * d], rji);
-      const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
+      const PetscReal F = sim->N->F[q], Vj = P->vol[j];
       /* grad_i W_ij = F r_ij = -F r_ji */
       for (PetscInt a = 0; a < d; a++) {
         const PetscReal gw = -F * rji[a] * Vj;
@@ -66,26 +64,33 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
     } else
       for (PetscInt a = 0; a < d; a++) P->gradrho[i * d + a] = 0.0;
   }
-  PetscCall(HbsphHaloUpdate(sim->D, P, P->gradrho, d));
+}
+
+PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
+  HBSPH_DIM_DISPATCH(P->dim, DensityGradientLoop, sim);
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->gradrho, P->dim));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
 
-PetscErrorCode HbsphComputeContinuity(HbsphSim sim)
+HBSPH_INLINE void ContinuityLoop(const PetscInt d, HbsphSim sim)
 {
   HbsphParticles *P    = sim->P;
-  const PetscInt  d    = P->dim;
   const PetscReal coef = sim->delta * sim->h * sim->eos.c0;
 
-  PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal div = 0.0, Di = 0.0;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt j = sim->N->idx[q];
       PetscReal      rij[HBSPH_MAX_DIM], du = 0.0;
       (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
-      const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
+      const PetscReal F = sim->N->F[q], Vj = P->vol[j];
       for (PetscInt k = 0; k < d; k++) du += (P->u[j * d + k] - P->u[i * d + k]) * F * rij[k];
       div += du * Vj;
       if (sim->terms.delta_sph && HbsphIsFluid(P, j)) {
@@ -96,6 +101,13 @@ PetscErrorCode HbsphComputeContinuity(HbsphSim sim)
     }
     P->drho[i] = -P->rho[i] * div + coef * Di;
   }
+}
+
+PetscErrorCode HbsphComputeContinuity(HbsphSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
+  HBSPH_DIM_DISPATCH(sim->P->dim, ContinuityLoop, sim);
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

@@ -125,9 +125,33 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
 /* F(r_ij) for every pair at the current positions: positions change once per step, while the pair loops
    (density gradient, continuity, pressure, shear rate, viscous term, every residual of the implicit
    solve) run many times, so the square root and the kernel polynomial are evaluated once per step. */
+HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel)
+{
+  /* HbsphKernelF without its branch (1 - q/2 clipped at 0 beyond the support) and with the constants and
+     pointers in locals: the stores to F could otherwise alias them and force reloads every pair */
+  const PetscReal *restrict x      = P->x;
+  const PetscInt *restrict  idx    = N->idx;
+  const PetscInt *restrict  offset = N->offset;
+  PetscReal *restrict       F      = N->F;
+  const PetscReal           half_invh = 0.5 / kernel->h, c = -5.0 * kernel->alpha / (kernel->h * kernel->h);
+  const PetscInt            n         = N->n;
+
+  for (PetscInt i = 0; i < n; i++) {
+    PetscReal xi[HBSPH_MAX_DIM];
+    for (PetscInt k = 0; k < d; k++) xi[k] = x[i * d + k];
+    for (PetscInt q = offset[i]; q < offset[i + 1]; q++) {
+      const PetscReal *xj = &x[idx[q] * d];
+      PetscReal        r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
+      const PetscReal t = PetscMax(1.0 - half_invh * PetscSqrtReal(r2), 0.0);
+      F[q] = c * t * t * t;
+    }
+  }
+}
+
 PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel)
 {
-  const PetscInt d = P->dim, npairs = N->offset[N->n];
+  const PetscInt npairs = N->offset[N->n];
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
@@ -136,15 +160,7 @@ PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphPartic
     N->capF = PetscMax(npairs, N->capacity);
     PetscCall(PetscMalloc1(N->capF, &N->F));
   }
-  for (PetscInt i = 0; i < N->n; i++) {
-    const PetscReal *xi = &P->x[i * d];
-    for (PetscInt q = N->offset[i]; q < N->offset[i + 1]; q++) {
-      const PetscReal *xj = &P->x[N->idx[q] * d];
-      PetscReal        r2 = 0.0;
-      for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
-      N->F[q] = HbsphKernelF(kernel, PetscSqrtReal(r2));
-    }
-  }
+  HBSPH_DIM_DISPATCH(P->dim, UpdateKernelLoop, N, P, kernel);
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

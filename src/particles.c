@@ -29,6 +29,8 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(xref, d, PETSC_FALSE);
   F(shift, d, PETSC_FALSE);
   F(av, d, PETSC_FALSE);
+  F(vol, 1, PETSC_FALSE);
+  F(prho2, 1, PETSC_FALSE);
 #undef F
   return n;
 }
@@ -42,6 +44,17 @@ PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P)
   (*P)->dim = dim;
   PetscCall(HbsphParticlesReserve(*P, 64));
   PetscFunctionReturn(0);
+}
+
+/* vol = m/rho and prho2 = p/rho^2 of every local particle (owned and ghosts, from their current rho and
+   p), so that the pair loops divide once per particle instead of once per pair. */
+void HbsphParticlesComputeVolumes(HbsphParticles *P, PetscBool pressure)
+{
+  const PetscInt n = P->n_owned + P->n_ghost;
+
+  for (PetscInt i = 0; i < n; i++) P->vol[i] = P->mass[i] / P->rho[i];
+  if (pressure)
+    for (PetscInt i = 0; i < n; i++) P->prho2[i] = P->p[i] / (P->rho[i] * P->rho[i]);
 }
 
 PetscErrorCode HbsphParticlesDestroy(HbsphParticles **P)

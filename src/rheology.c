@@ -26,6 +26,33 @@ PetscErrorCode HbsphRheologyFinalizePackage(void)
   PetscFunctionReturn(0);
 }
 
+/* The velocity gradient, shear rate and viscosity of the owned fluid particles (d fixed by the dispatch). */
+HBSPH_INLINE void ShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *Gout)
+{
+  HbsphParticles *P = sim->P;
+
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal G[9] = {0}, dmu;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      PetscReal      rij[HBSPH_MAX_DIM];
+      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
+      const PetscReal F = sim->N->F[q], Vj = P->vol[j];
+      if (F == 0.0) continue;
+      const PetscBool fluid = HbsphIsFluid(P, j);
+      for (PetscInt a = 0; a < d; a++) {
+        const PetscReal dua = ((fluid ? u[j * d + a] : 0.0) - u[i * d + a]) * Vj * F;
+        for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
+      }
+    }
+    P->gd[i] = HbsphShearRate(d, G);
+    sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
+    if (Gout)
+      for (PetscInt k = 0; k < d * d; k++) Gout[i * d * d + k] = G[k];
+  }
+}
+
 /* Shear rate and viscosity of owned fluid particles from the velocity field u (owned + ghosts, halo
    current); mu is then refreshed on the ghosts. If G is given, the velocity gradients are kept there
    (dim*dim per owned fluid particle). */
@@ -36,24 +63,7 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
-  for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal G[9] = {0}, dmu;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM];
-      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
-      const PetscReal F = sim->N->F[q], Vj = P->mass[j] / P->rho[j];
-      if (F == 0.0) continue;
-      const PetscBool fluid = HbsphIsFluid(P, j);
-      for (PetscInt a = 0; a < d; a++) {
-        const PetscReal dua = ((fluid ? u[j * d + a] : 0.0) - u[i * d + a]) * Vj * F;
-        for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
-      }
-    }
-    P->gd[i] = HbsphShearRate(d, G);
-    sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
-    if (Gout) PetscCall(PetscArraycpy(&Gout[i * d * d], G, d * d));
-  }
+  HBSPH_DIM_DISPATCH(d, ShearRateLoop, sim, u, Gout);
   PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
   if (sim->terms.walls && sim->wall_visc == HBSPH_WALL_VISC_SHEPARD) {
     /* Walls: the kernel-weighted (Shepard) average of the fluid viscosity within their support. */

@@ -3,12 +3,10 @@
    not from their own one-sided shear rate (HbsphPairViscosity). */
 #include <hbsph/hbsph.h>
 
-PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av)
+HBSPH_INLINE void ViscousLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *av)
 {
   HbsphParticles *P = sim->P;
-  const PetscInt  d = P->dim;
 
-  PetscFunctionBeginUser;
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0};
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
@@ -24,5 +22,11 @@ PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u,
     }
     for (PetscInt k = 0; k < d; k++) av[i * d + k] = a[k];
   }
+}
+
+PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av)
+{
+  PetscFunctionBeginUser;
+  HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, sim, u, av);
   PetscFunctionReturn(0);
 }

@@ -213,6 +213,13 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
       /* GAMG's fine-level smoother on the Picard matrix, not the matrix-free operator: with Amat every
          smoothing sweep costs residual evaluations (measured: 105 instead of 33 per step at -ny 21). */
       PetscCall(PCSetUseAmat(pc, PETSC_FALSE));
+      /* Inexact Newton: GMRES to 1e-3 and the Picard matrix and its AMG built once per time step (lag 2:
+         the solve takes about 2 iterations). Measured at -ny 21 to steady state, 1 rank: the same error to
+         9 digits, 2.11 instead of 2.00 Newton and 12.1 instead of 19.5 GMRES iterations per step, 17.3
+         instead of 24.5 residuals per step, 30% less wall time (-snes_ksp_ew: 6.4 Newton its, slower). */
+      PetscCall(KSPSetTolerances(ksp, 1e-3, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+      PetscCall(SNESSetLagJacobian(vs->snes, 2));
+      PetscCall(SNESSetLagPreconditioner(vs->snes, 2));
       break;
     }
   }

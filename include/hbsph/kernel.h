@@ -4,6 +4,20 @@
 
 #define HBSPH_MAX_DIM 3
 
+/* The pair loops are written once over a dimension argument d and instantiated for d = 2 and d = 3 by
+   HBSPH_DIM_DISPATCH(dim, fn, args...) -> fn(2, args...) or fn(3, args...): with d a constant after
+   inlining, the compiler unrolls the component loops (measured: see scripts/bench_phases.sh). */
+#if defined(__GNUC__) || defined(__clang__)
+  #define HBSPH_INLINE static inline __attribute__((always_inline))
+#else
+  #define HBSPH_INLINE static inline
+#endif
+#define HBSPH_DIM_DISPATCH(dim, fn, ...) \
+  do { \
+    if ((dim) == 2) fn(2, __VA_ARGS__); \
+    else fn(3, __VA_ARGS__); \
+  } while (0)
+
 typedef struct {
   PetscInt  dim;
   PetscReal h;       /* smoothing length */

@@ -33,6 +33,8 @@ typedef struct {
   PetscReal *xref;    /* position at the last neighbour-list build, dim */
   PetscReal *shift;   /* ghosts: periodic shift added to the owner's position, dim */
   PetscReal *av;      /* viscous acceleration, dim */
+  PetscReal *vol;     /* m / rho (HbsphParticlesComputeVolumes) */
+  PetscReal *prho2;   /* p / rho^2 (HbsphParticlesComputeVolumes) */
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;
 
@@ -41,6 +43,7 @@ typedef struct {
 
 PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P);
 PetscErrorCode HbsphParticlesDestroy(HbsphParticles **P);
+void           HbsphParticlesComputeVolumes(HbsphParticles *P, PetscBool pressure);
 PetscErrorCode HbsphParticlesReserve(HbsphParticles *P, PetscInt capacity);
 PetscErrorCode HbsphParticlesRecordSize(const HbsphParticles *P, PetscInt *record);
 PetscErrorCode HbsphParticlesPack(const HbsphParticles *P, PetscInt i, PetscReal *record);
