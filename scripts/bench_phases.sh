@@ -4,8 +4,10 @@
 # events of -log_view (NeighbourSearch, HaloUpdate, EOSWallPressure, ..., ViscSolve, Output), nonlinear
 # and linear iterations per step, and the parallel efficiency T1 / (2 T2).
 #   scripts/bench_phases.sh [build-dir]     (default build-study/; built if hbsph is missing)
-# Environment: NY (81), MAX_STEPS (200), RANKS ("1 2"), SCHEMES ("explicit implicit"),
-#   OUT (results/bench_phases), EXTRA (more hbsph options, e.g. "-visc_solver picard").
+# Environment: NY (81), LX (periodic length in m; default the scene's 12 dx), MAX_STEPS (200), RANKS ("1 2"),
+#   SCHEMES ("explicit implicit"), OUT (results/bench_phases), EXTRA (more hbsph options, e.g. "-visc_solver picard").
+# 1e5 particles at 81 rows (1,150 columns), for the parallel efficiency at scale:
+#   LX=7.1875 MAX_STEPS=40 OUT=results/bench_phases_1e5 bash scripts/bench_phases.sh
 # Writes OUT/<scheme>_np<N>/ (the runs), OUT/<scheme>_np<N>.log_view.txt, OUT/phases.md and phases.csv.
 # Run it alone: the timings mean something only when nothing else runs on the cores.
 set -euo pipefail
@@ -18,6 +20,7 @@ RANKS=${RANKS:-"1 2"}
 SCHEMES=${SCHEMES:-"explicit implicit"}
 OUT=${OUT:-results/bench_phases}
 EXTRA=${EXTRA:-}
+if [ -n "${LX:-}" ]; then EXTRA="-lx $LX $EXTRA"; fi
 if [ ! -x "$BUILD/hbsph" ]; then
   cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >/dev/null
   cmake --build "$BUILD" -j2 --target hbsph >/dev/null

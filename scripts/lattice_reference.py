@@ -11,14 +11,16 @@ neighbour offsets (di, dj) collapses to a banded 1D problem in j. The steady sta
 (F = (dW/dr)/r, quintic Wendland, h = 1.5 dx, eta = 0.01 h) is solved by Picard iteration on the
 effective viscosity (mu frozen, dense linear solve), finished by a damped Newton polish with a
 finite-difference Jacobian when Picard stalls. The shear rate is the SPH gradient
-G_xy = sum_k V (u_k - u_j) F (y_j - y_k) with zero wall velocities.
+G_xy = sum_k V (u_k - u_j) F (y_j - y_k) with zero wall velocities, or (--wall-velocity morris, hbsph's
+-wall_velocity morris) with the wall velocity u_k = (1 - beta_jk) u_j, beta_jk = min(2, 1 + d_k/d_j), d the
+distance to the wall plane, in both the gradient and the viscous operator.
 
 Wall viscosity treatments (the viscosity a wall particle k contributes to mu_jk):
   A1  mirror: wall row -m takes the mu of fluid row m (m >= 1); the row on the wall (m = 0) takes row 1's mu
   A2  mirror: as A1 but the row on the wall takes mu_j of the interacting fluid particle j
   A3  (extra) shifted mirror: wall row -m takes the mu of fluid row m + 1 (mirror across y = dx/2)
-  B   hbsph's current treatment: mu_jk = mu_j for every wall neighbour
-  C   Shepard: wall mu = sum_f mu_f W_kf / sum_f W_kf over fluid particles in its support
+  B   hbsph's -wall_viscosity pair: mu_jk = mu_j for every wall neighbour
+  C   Shepard (hbsph's default, -wall_viscosity shepard): wall mu = sum_f mu_f W_kf / sum_f W_kf over fluid particles in its support
 
   /usr/bin/python3 scripts/lattice_reference.py                       # all tables
   /usr/bin/python3 scripts/lattice_reference.py --ny 11 21 --treatment B --mean arithmetic --profiles
@@ -40,6 +42,7 @@ HB = dict(name="HB", k=0.5, n=0.5, tau0=0.5, gd0=1e-3)
 NEWT = dict(name="Newtonian", k=0.5, n=1.0, tau0=0.0, gd0=1e-3)
 
 TREATMENTS = ("A1", "A2", "A3", "B", "C")
+WALL_VELOCITIES = ("zero", "morris")
 
 
 def wendland(r, h):
@@ -77,9 +80,9 @@ def exact(y, rh):
 class Lattice:
     """Row-collapsed lattice operator for ny rows wall to wall."""
 
-    def __init__(self, ny, treatment="B", mean="arithmetic"):
-        assert treatment in TREATMENTS and mean in ("arithmetic", "harmonic")
-        self.ny, self.treatment, self.mean = ny, treatment, mean
+    def __init__(self, ny, treatment="B", mean="arithmetic", wallvel="zero", beta_max=2.0):
+        assert treatment in TREATMENTS and mean in ("arithmetic", "harmonic") and wallvel in WALL_VELOCITIES
+        self.ny, self.treatment, self.mean, self.wallvel = ny, treatment, mean, wallvel
         self.dx = dx = H / (ny - 1)
         self.h = h = 1.5 * dx
         eta = 0.01 * h
@@ -115,6 +118,14 @@ class Lattice:
         # map row index -> fluid unknown index (-1 for walls)
         self.row2f = -np.ones(self.nrow, dtype=int)
         self.row2f[self.fidx] = np.arange(self.nf)
+        # wall velocity seen by fluid row j from wall row k: u_k = (1 - beta_jk) u_j; beta = 1 at rest,
+        # Morris: min(beta_max, 1 + d_k/d_j), d the distance to the nearer wall plane (y = 0 or H)
+        dist = np.minimum(np.abs(self.y), np.abs(H - self.y))
+        if wallvel == "morris":
+            beta = np.minimum(beta_max, 1.0 + dist[self.nb] / dist[self.fidx][:, None])
+        else:
+            beta = np.ones(self.nb.shape)
+        self.beta = np.where(self.nb_fluid, 1.0, beta)
         # Shepard weights for wall rows (C): wall row w, fluid row f, summed over di
         if treatment == "C":
             widx = np.nonzero(~self.fluid)[0]
@@ -154,7 +165,8 @@ class Lattice:
 
     def grad(self, uf):
         u = self.full(uf)
-        du = u[self.nb] - u[self.fidx][:, None]
+        uj = u[self.fidx][:, None]
+        du = np.where(self.nb_fluid, u[self.nb] - uj, -self.beta * uj)
         gxy = self.V * du @ self.gy
         gxx = self.V * du @ self.gx
         return gxy, gxx
@@ -196,7 +208,7 @@ class Lattice:
         """A u = b with A_jj = sum_k K_jk, A_jk = -K_jk (fluid k), K_jk = -(2 dx^2/rho) mu_jk Fsum > 0."""
         K = -(4.0 * self.m / (2.0 * RHO) / RHO) * self.pair_mu(muf) * self.fsum[None, :]
         A = np.zeros((self.nf, self.nf))
-        A[np.arange(self.nf), np.arange(self.nf)] = K.sum(axis=1)
+        A[np.arange(self.nf), np.arange(self.nf)] = (K * self.beta).sum(axis=1)
         cols = self.row2f[self.nb]
         rows = np.broadcast_to(np.arange(self.nf)[:, None], cols.shape)
         msk = cols >= 0
@@ -263,8 +275,8 @@ def errors(lat, u, rh):
     return l2, linf
 
 
-def run(ny, treatment, mean, rh, solver="picard"):
-    lat = Lattice(ny, treatment, mean)
+def run(ny, treatment, mean, rh, solver="picard", wallvel="zero"):
+    lat = Lattice(ny, treatment, mean, wallvel)
     u, info = lat.solve(rh, max_picard=(20000 if solver == "picard" else 5))
     l2, linf = errors(lat, u, rh)
     return dict(ny=ny, dx=lat.dx, l2=l2, linf=linf, u=u, lat=lat, info=info)
@@ -316,6 +328,8 @@ def main():
                     help="picard to 1e-12 (default), or 5 Picard steps then damped FD-Newton")
     ap.add_argument("--profiles", action="store_true", help="print profiles (default: B at ny 11, 21, HB)")
     ap.add_argument("--no-profiles", action="store_true")
+    ap.add_argument("--wall-velocity", choices=WALL_VELOCITIES, default="zero",
+                    help="wall velocity in the viscous term and the shear rate: zero (at rest) or morris (hbsph's -wall_velocity)")
     ap.add_argument("--csv", help="write y,u of the (single) case given by --ny/--treatment/--mean/--fluid to this file")
     args = ap.parse_args()
     t0 = time.time()
@@ -326,9 +340,9 @@ def main():
         for t in args.treatment:
             means = args.mean or (["arithmetic", "harmonic"] if (t == "B" and fl == "HB") else ["arithmetic"])
             for mn in means:
-                rows = [run(ny, t, mn, rh, args.solver) for ny in nys]
+                rows = [run(ny, t, mn, rh, args.solver, args.wall_velocity) for ny in nys]
                 results[(fl, t, mn)] = rows
-                table("%s, treatment %s, %s mean" % (fl, t, mn), rows)
+                table("%s, treatment %s, %s mean, walls %s" % (fl, t, mn, args.wall_velocity), rows)
     if args.csv:
         (key, rows), = [(k, v) for k, v in results.items()][:1]
         r = rows[0]

@@ -329,15 +329,8 @@ def study_convergence(a, R, out):
             ax.loglog(dxs, c2 * dxs ** p2, "k--", lw=0.8, label=f"L2 fit: order {p2:.2f}")
         if pinf is not None:
             ax.loglog(dxs, cinf * dxs ** pinf, "k:", lw=0.8, label=f"Linf fit: order {pinf:.2f}")
-        ax.set_xlabel("dx (m)")
-        ax.set_ylabel("relative error at the end of the run")
-        ax.set_title("Convergence, HB Poiseuille benchmark (newton, theta=1)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "convergence_error.png"), dpi=120)
-        plt.close(fig)
-        figs.append("convergence_error.png")
+        save_dx_figure(plt, fig, ax, "relative error at the end of the run",
+                       "Convergence, HB Poiseuille benchmark (newton, theta=1)", os.path.join(out, "convergence_error.png"), figs, 8)
         # Fig. 3 of the paper: velocity profiles against the exact one, and the error profile
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.2))
         yy = np.linspace(0, H, 401)
@@ -364,8 +357,81 @@ def study_convergence(a, R, out):
         fig.savefig(os.path.join(out, "convergence_profile.png"), dpi=120)
         plt.close(fig)
         figs.append("convergence_profile.png")
+    variants = convergence_variants(a, R, out, H, figs)
     return {"rows": rows, "fit_l2": p2, "fit_linf": pinf, "pairs": pair_rows, "figs": figs,
-            "n_good": len(good), "all_steady": all(g[4].get("steady") for g in good)}
+            "n_good": len(good), "all_steady": all(g[4].get("steady") for g in good), "variants": variants}
+
+
+def parse_variants(items):
+    """--conv-variants LABEL=OPTIONS ...: extra convergence series with other operators or fluids."""
+    out = []
+    for it in items or []:
+        if "=" not in it:
+            raise SystemExit(f"--conv-variants {it}: expected LABEL=\"hbsph options\"")
+        k, v = it.split("=", 1)
+        out.append((k, shlex.split(v)))
+    return out
+
+
+def convergence_variants(a, R, out, H, figs):
+    """The convergence series again with other operators (e.g. -wall_velocity morris -visc_mean harmonic)
+    or the Newtonian channel: errors, pairwise and fitted orders, one figure with every series."""
+    solver, theta = REFERENCE
+    series = []
+    for label, extra in a.conv_variants:
+        rows, good = [], []
+        for ny in a.ny:
+            rec = R.run(f"conv_{label}_ny{ny}", case_opts(ny, solver, theta, a.common, extra), a.timeout, "convergence")
+            s = rec["summary"] or {}
+            dx = s.get("dx", H / (ny - 1))
+            rows.append([label, " ".join(extra), ny, dx, rec["err_l2"], rec["err_linf"], rec["status"], outcome(rec),
+                         rec["steps"], rec["t"], rec["wall"], rec["snes_per_step"], rec["ksp_per_step"]])
+            if rec["status"] == "ok" and rec["err_l2"]:
+                good.append((ny, dx, rec["err_l2"], rec["err_linf"]))
+        p2, c2 = L.fit_order([g[1] for g in good], [g[2] for g in good])
+        pw = L.pairwise_orders([g[1] for g in good], [g[2] for g in good])
+        series.append({"label": label, "options": " ".join(extra), "rows": rows, "good": good, "fit_l2": p2, "c2": c2,
+                       "pairs": [[good[i][0], good[i + 1][0], pw[i]] for i in range(len(good) - 1)]})
+    if not series:
+        return []
+    write_csv(os.path.join(out, "convergence_variants.csv"),
+              ["variant", "options", "ny", "dx", "err_l2_rel", "err_linf_rel", "status", "outcome", "steps", "t_reached",
+               "wall_seconds", "snes_per_step", "ksp_per_step"], [r for sr in series for r in sr["rows"]])
+    plt = plt_module()
+    fig, ax = plt.subplots(figsize=(6.0, 4.4))
+    conv = [(r[1], r[2]) for r in read_rows(os.path.join(out, "convergence.csv")) if r[4] == "ok" and r[2]]
+    if conv:
+        ax.loglog([c[0] for c in conv], [c[1] for c in conv], "ko-", label="benchmark (paper's operators)")
+    for sr in series:
+        if sr["good"]:
+            lab = sr["label"] + (f" (order {sr['fit_l2']:.2f})" if sr["fit_l2"] is not None else "")
+            ax.loglog([g[1] for g in sr["good"]], [g[2] for g in sr["good"]], "o--", ms=4, label=lab)
+    save_dx_figure(plt, fig, ax, "relative L2 error at the end of the run", "Convergence with other operators (newton, theta=1)",
+                   os.path.join(out, "convergence_variants.png"), figs, 7)
+    return series
+
+
+def save_dx_figure(plt, fig, ax, ylabel, title, path, figs, fontsize):
+    """Labels, grid and legend of an error-against-dx figure; saved to path and listed in figs."""
+    ax.set_xlabel("dx (m)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=fontsize)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    figs.append(os.path.basename(path))
+
+
+def read_rows(path):
+    """(ny, dx, err_l2, err_linf, status) rows of convergence.csv."""
+    rows = []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            fl = lambda k: float(r[k]) if r.get(k) not in (None, "") else None  # noqa: E731
+            rows.append((int(r["ny"]), fl("dx"), fl("err_l2_rel"), fl("err_linf_rel"), r["status"]))
+    return rows
 
 
 def row_means(y, *cols, dx=None):
@@ -759,6 +825,10 @@ def write_doc(a, out, res, meta, doc):
                          f"**{conv['fit_l2']:.2f}** (Linf {f(conv['fit_linf'], '.2f')}); pairwise L2 orders "
                          + ", ".join(f"{p[0]}->{p[1]}: {f(p[2], '.2f')}" for p in conv["pairs"])
                          + ("" if conv["all_steady"] else " (NOT all runs reached steady state: these are errors at the end of the run)") + ".")
+        for sr in conv.get("variants", []):
+            errs = ", ".join(f"{g[0]}: {g[2]:.4g}" for g in sr["good"])
+            lines.append(f"- **{sr['label']}** (`{sr['options']}`): relative L2 {errs or 'none finished'}; order "
+                         f"{f(sr['fit_l2'], '.2f')} (least squares).")
         else:
             lines.append("- **Convergence order**: not available (fewer than two finished resolutions).")
     wp = res.get("workprec")
@@ -800,6 +870,16 @@ def write_doc(a, out, res, meta, doc):
                   md_table(["resolutions", "order L2", "order Linf"],
                            [[f"{p[0]} -> {p[1]}", f(p[2], ".2f"), f(p[3], ".2f")] for p in conv["pairs"]] +
                            [["least-squares fit", f(conv["fit_l2"], ".2f"), f(conv["fit_linf"], ".2f")]]), ""]
+        if conv.get("variants"):
+            lines += ["Other operators and the Newtonian channel, same solver and layout (`--conv-variants`; the "
+                      "first rows of PHYSICS.md's targets):", "",
+                      md_table(["series", "options", "ny", "L2 rel", "Linf rel", "outcome", "steps", "t reached", "wall (s)",
+                                "snes/step", "ksp/step"],
+                               [[r[0], f"`{r[1]}`", r[2], f(r[4], ".4g"), f(r[5], ".4g"), r[7], f(r[8]), f(r[9], ".4g"),
+                                 f(r[10], ".3g"), f(r[11], ".3g"), f(r[12], ".3g")] for sr in conv["variants"] for r in sr["rows"]]), "",
+                      md_table(["series", "pairwise L2 orders", "least-squares order"],
+                               [[sr["label"], ", ".join(f"{p[0]}->{p[1]}: {f(p[2], '.2f')}" for p in sr["pairs"]),
+                                 f(sr["fit_l2"], ".2f")] for sr in conv["variants"]]), ""]
         lines += [fig(x) for x in conv["figs"]] + [""]
     if wp:
         lines += ["## 2. Error against wall time", "",
@@ -898,6 +978,7 @@ MODES = {
                   stiff_solvers=["explicit", "fixedpoint", "newton"], stiff_thetas=[1.0], stiff_timeout=30.0,
                   gamma0=[1e-1, 1e-8], tau0=[0.0, 3.0], nflow=[0.2, 2.0], limits=True,
                   yield_ny=11, yield_times=[0.02], progress=10, explicit_progress=100, target_factors=[1.05, 1.5],
+                  conv_variants=["morris+harmonic=-wall_velocity morris -visc_mean harmonic"],
                   stiff_t_final=0.05),
     # full: the study of the issue
     # full: the study of the issue, about 1.5 hours on an idle 2-core machine. Work-precision runs stop at
@@ -910,7 +991,9 @@ MODES = {
                  stiff_solvers=["explicit", "fixedpoint", "jacobi", "picard", "newton"], stiff_thetas=[1.0],
                  stiff_timeout=120.0, gamma0=[1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8],
                  tau0=[0.0, 0.5, 1.0, 2.0, 2.4, 2.5, 3.0], nflow=[0.2, 0.5, 1.0, 1.5, 2.0], limits=True,
-                 yield_ny=41, yield_times=[0.02, 0.1, 0.5], progress=10, explicit_progress=0, target_factors=[1.05, 2.0],
+                 yield_ny=41, yield_times=[0.02, 0.1, 0.5],
+                 conv_variants=["harmonic=-visc_mean harmonic", "morris+harmonic=-wall_velocity morris -visc_mean harmonic",
+                                "newtonian=-rheology newtonian", "newtonian+morris=-rheology newtonian -wall_velocity morris"], progress=10, explicit_progress=0, target_factors=[1.05, 2.0],
                  stiff_t_final=None),
 }
 
@@ -927,6 +1010,8 @@ def main(argv=None):
                     choices=["convergence", "workprec", "stiff", "yield"])
     ap.add_argument("--ny", type=int, nargs="+", help="resolutions of the convergence and work-precision studies")
     ap.add_argument("--wp-ny", type=int, nargs="+", help="resolutions of the work-precision study (default --ny)")
+    ap.add_argument("--conv-variants", nargs="*", metavar="LABEL=OPTIONS",
+                    help="more convergence series with these hbsph options (other operators, the Newtonian channel)")
     ap.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), help="solvers of the work-precision study")
     ap.add_argument("--thetas", type=float, nargs="+", help="theta values of the implicit solvers")
     ap.add_argument("--t-final", type=float, help="-t_final of every run (default: the options file's, to steady state)")
@@ -964,6 +1049,7 @@ def main(argv=None):
         if getattr(a, k, None) is None:
             setattr(a, k, v)
     a.budget = parse_budget(a.budget)
+    a.conv_variants = parse_variants(a.conv_variants)
     a.stiff_budget = parse_budget(a.stiff_budget)
     if a.wp_ny is None:
         a.wp_ny = a.ny
@@ -1044,6 +1130,8 @@ def check_outputs(a, out, res, R):
     want = []
     if "convergence" in res:
         want += ["convergence.csv", "convergence_orders.csv", "convergence_error.png", "convergence_profile.png"]
+        if a.conv_variants:
+            want += ["convergence_variants.csv", "convergence_variants.png"]
     if "workprec" in res:
         want += ["workprec_runs.csv", "workprec_time_to_error.csv", "explicit_vs_implicit.csv"] + \
             [f"workprec_ny{ny}.png" for ny in a.wp_ny]

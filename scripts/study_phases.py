@@ -53,6 +53,8 @@ def main(d):
         row("steps", lambda s, lg: (s or {}).get("steps")),
         row("time loop wall (s)", lambda s, lg: f((s or {}).get("wall_seconds"), ".4g")),
         row("particle-steps/s", lambda s, lg: f((s or {}).get("particle_steps_per_second"), ".4g")),
+        row("particle-steps/s per core", lambda s, lg: f((s or {}).get("particle_steps_per_second") / s["ranks"]
+                                                         if s and s.get("particle_steps_per_second") and s.get("ranks") else None, ".4g")),
         row("dt (s)", lambda s, lg: f((s or {}).get("dt_last"), ".3g")),
         row("snes its/step", lambda s, lg: f((s or {}).get("snes_per_step"), ".3g")),
         row("ksp its/step", lambda s, lg: f((s or {}).get("ksp_per_step"), ".3g")),

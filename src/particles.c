@@ -31,6 +31,7 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(av, d, PETSC_FALSE);
   F(vol, 1, PETSC_FALSE);
   F(prho2, 1, PETSC_FALSE);
+  F(wdist, 1, PETSC_FALSE);
 #undef F
   return n;
 }

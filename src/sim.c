@@ -4,6 +4,7 @@
 const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
 const char *const HbsphViscosityMeans[] = {"arithmetic", "harmonic", "HbsphViscosityMean", "HBSPH_VISC_MEAN_", NULL};
 const char *const HbsphWallViscosities[] = {"shepard", "pair", "HbsphWallViscosity", "HBSPH_WALL_VISC_", NULL};
+const char *const HbsphWallVelocities[]  = {"zero", "morris", "HbsphWallVelocity", "HBSPH_WALL_VEL_", NULL};
 
 PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
 {
@@ -85,6 +86,11 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsEnum("-visc_mean", "Pair mean of the effective viscosity", "", HbsphViscosityMeans, (PetscEnum)sim->visc_mean, (PetscEnum *)&sim->visc_mean, NULL));
   sim->wall_visc = HBSPH_WALL_VISC_SHEPARD;
   PetscCall(PetscOptionsEnum("-wall_viscosity", "Viscosity of wall particles: Shepard average of the fluid next to them (PHYSICS.md's reference), or that of the interacting fluid particle", "", HbsphWallViscosities, (PetscEnum)sim->wall_visc, (PetscEnum *)&sim->wall_visc, NULL));
+  sim->wall_vel = HBSPH_WALL_VEL_ZERO;
+  PetscCall(PetscOptionsEnum("-wall_velocity", "Velocity of wall particles in the viscous term and shear rate: zero (at rest, the paper) or morris (the fluid velocity extrapolated through the wall, Morris et al. 1997)", "", HbsphWallVelocities, (PetscEnum)sim->wall_vel, (PetscEnum *)&sim->wall_vel, NULL));
+  sim->wall_beta_max = 2.0;
+  PetscCall(PetscOptionsReal("-wall_beta_max", "Cap of the Morris factor beta = 1 + d_wall/d_fluid (-wall_velocity morris)", "", sim->wall_beta_max, &sim->wall_beta_max, NULL));
+  PetscCheck(sim->wall_beta_max >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-wall_beta_max %g is out of range: allowed >= 1", (double)sim->wall_beta_max);
 
   /* Time stepping */
   sim->scheme = HBSPH_VISCOUS_IMPLICIT;
@@ -160,6 +166,7 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->kernel = HbsphKernelCreate(sim->dim, sim->h);
   sim->eta2   = (eta * sim->h) * (eta * sim->h);
   sim->eos.c0 = c0 > 0.0 ? c0 : 10.0 * PetscMax(sim->scene.u_ref, 0.1);
+  PetscCheck(sim->wall_vel == HBSPH_WALL_VEL_ZERO || (sim->terms.walls && sim->scene.wall_distance), sim->comm, PETSC_ERR_USER_INPUT, "-wall_velocity morris needs a scene with walls that gives wall distances; scene %s does not", sim->scene.name);
   PetscFunctionReturn(0);
 }
 
@@ -178,10 +185,22 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
   PetscCall(HbsphDomainRebuild(sim->D, sim->P));
   PetscCall(HbsphNeighboursBuild(sim->N, sim->P));
   PetscCall(HbsphNeighboursUpdateKernel(sim->N, sim->P, &sim->kernel));
+  PetscCall(HbsphUpdateWallDistances(sim));
   sim->lists_changed = PETSC_TRUE;
   PetscCall(HbsphParticlesGlobalCounts(sim->P, sim->comm, &sim->n_fluid_global, &sim->n_total_global));
   if (sim->scheme == HBSPH_VISCOUS_IMPLICIT && sim->terms.viscosity) PetscCall(HbsphViscousSolverCreate(sim, &sim->vs));
   PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphUpdateWallDistances(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  if (sim->wall_vel == HBSPH_WALL_VEL_ZERO) PetscFunctionReturn(0);
+  for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) P->wdist[i] = sim->scene.wall_distance(sim, &P->x[i * d]);
   PetscFunctionReturn(0);
 }
 
@@ -205,7 +224,7 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
 
   PetscFunctionBeginUser;
   PetscCall(PetscViewerASCIIPrintf(viewer, "hbsph: scene %s, %" PetscInt_FMT "D, %" PetscInt64_FMT " fluid + %" PetscInt64_FMT " wall particles, dx %g, h %g, c0 %g\n", sim->scene.name, sim->dim, sim->n_fluid_global, sim->n_total_global - sim->n_fluid_global, (double)sim->dx, (double)sim->h, (double)sim->eos.c0));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, wall viscosity %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], (double)sim->theta));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, wall viscosity %s, wall velocity %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], HbsphWallVelocities[sim->wall_vel], (double)sim->theta));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Terms on: continuity %s, delta-SPH %s, pressure %s, body force %s, viscosity %s, walls %s, free surface %s\n", T->continuity ? "yes" : "no", T->delta_sph && sim->delta > 0 ? "yes" : "no", T->pressure ? "yes" : "no", T->body_force ? "yes" : "no", T->viscosity ? "yes" : "no", T->walls ? "yes" : "no", T->free_surface ? "yes" : "no"));
   PetscCall(HbsphDomainView(sim->D, sim->P, viewer));
   PetscFunctionReturn(0);

@@ -44,6 +44,7 @@ static PetscErrorCode UpdateNeighbourhood(HbsphSim sim, PetscBool force)
     sim->lists_changed = PETSC_TRUE;
   } else PetscCall(HbsphHaloUpdatePositions(sim->D, P));
   PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
+  PetscCall(HbsphUpdateWallDistances(sim));
   PetscFunctionReturn(0);
 }
 

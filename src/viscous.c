@@ -1,6 +1,7 @@
 /* Viscous acceleration, PHYSICS.md "Viscous step": a_v,i = sum_j mu_ij K_ij (u_j - u_i) with the pair
-   coefficient of viscous_pair.h. Walls are at rest; their viscosity comes from the fluid next to them,
-   not from their own one-sided shear rate (HbsphPairViscosity). */
+   coefficient of viscous_pair.h. A wall's velocity is zero (at rest) or Morris's extrapolation of the
+   fluid velocity, u_j - u_i = -beta u_i (HbsphWallBeta); its viscosity comes from the fluid next to it,
+   not from its own one-sided shear rate (HbsphPairViscosity). */
 #include <hbsph/hbsph.h>
 
 HBSPH_INLINE void ViscousLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *av)
@@ -18,7 +19,12 @@ HBSPH_INLINE void ViscousLoop(const PetscInt d, HbsphSim sim, const PetscReal *u
       const PetscBool fluid = HbsphIsFluid(P, j);
       const PetscReal muij  = HbsphPairViscosity(sim, i, j);
       const PetscReal c     = muij * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
-      for (PetscInt k = 0; k < d; k++) a[k] += c * ((fluid ? u[j * d + k] : 0.0) - u[i * d + k]);
+      if (fluid)
+        for (PetscInt k = 0; k < d; k++) a[k] += c * (u[j * d + k] - u[i * d + k]);
+      else {
+        const PetscReal cb = c * HbsphWallBeta(sim, i, j); /* u_j - u_i = -beta u_i */
+        for (PetscInt k = 0; k < d; k++) a[k] -= cb * u[i * d + k];
+      }
     }
     for (PetscInt k = 0; k < d; k++) av[i * d + k] = a[k];
   }

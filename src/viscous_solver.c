@@ -62,7 +62,8 @@ static PetscErrorCode FormFunction(SNES snes, Vec U, Vec F, void *ctx)
 }
 
 /* The Picard matrix A(u) at the viscosity of u: row i, component c,
-     A_ii = w_i + theta dt sum_j mu_ij w_i K_ij (fluid and wall j),   A_ij = -theta dt mu_ij w_i K_ij (fluid j). */
+     A_ii = w_i + theta dt sum_j mu_ij w_i K_ij beta_ij,   A_ij = -theta dt mu_ij w_i K_ij (fluid j),
+   beta_ij = 1 for fluid j, HbsphWallBeta for wall j (1 for walls at rest). */
 static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
 {
   HbsphSim        sim = vs->sim;
@@ -89,11 +90,11 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
       const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
       const PetscReal F  = sim->N->F[q];
       const PetscReal c  = tdt * HbsphPairViscosity(sim, i, j) * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
-      diag += c;
       if (HbsphIsFluid(P, j)) {
+        diag += c;
         cols[n]   = P->row[j];
         vals[n++] = -c;
-      }
+      } else diag += c * HbsphWallBeta(sim, i, j);
     }
     cols[n]   = vs->rstart + i;
     vals[n++] = diag;

@@ -19,6 +19,8 @@ extern const char *const HbsphViscousSchemes[];
 extern const char *const HbsphViscosityMeans[];
 typedef enum { HBSPH_WALL_VISC_SHEPARD, HBSPH_WALL_VISC_PAIR } HbsphWallViscosity;
 extern const char *const HbsphWallViscosities[];
+typedef enum { HBSPH_WALL_VEL_ZERO, HBSPH_WALL_VEL_MORRIS } HbsphWallVelocity;
+extern const char *const HbsphWallVelocities[];
 
 /* The terms a scene needs; the time loop computes only those. */
 typedef struct {
@@ -44,6 +46,7 @@ typedef struct {
   PetscErrorCode (*exact)(HbsphSim, const PetscReal *x, PetscReal *u);
   PetscErrorCode (*create_particles)(HbsphSim);
   PetscBool (*fluid_inside)(HbsphSim, const PetscReal *x); /* false once a fluid particle has crossed a wall */
+  PetscReal (*wall_distance)(HbsphSim, const PetscReal *x); /* distance to the nearest wall surface (>= 0) */
 } HbsphScene;
 
 typedef PetscErrorCode (*HbsphSceneCreateFn)(HbsphSim, HbsphScene *);
@@ -64,6 +67,8 @@ struct _n_HbsphSim {
   HbsphRheologyParams rheo;
   HbsphViscosityMean  visc_mean;
   HbsphWallViscosity  wall_visc;
+  HbsphWallVelocity   wall_vel;
+  PetscReal           wall_beta_max; /* cap of the Morris factor */
   PetscReal           eta2;  /* (eta h)^2 in the viscous denominator */
   PetscReal           delta; /* delta-SPH coefficient */
   PetscReal           body[HBSPH_MAX_DIM];
@@ -121,6 +126,17 @@ static inline PetscReal HbsphPairViscosity(HbsphSim sim, PetscInt i, PetscInt j)
   if (!HbsphIsFluid(P, j) && sim->wall_visc == HBSPH_WALL_VISC_PAIR) return P->mu[i];
   return HbsphViscosityPairMean(sim->visc_mean, P->mu[i], P->mu[j]);
 }
+
+/* beta of fluid particle i and wall particle j, u_i - u_j = beta u_i (HbsphMorrisBeta; 1 for walls at
+   rest). Shared by the shear rate, the residual, the matrix and the tests. */
+static inline PetscReal HbsphWallBeta(HbsphSim sim, PetscInt i, PetscInt j)
+{
+  if (sim->wall_vel == HBSPH_WALL_VEL_ZERO) return 1.0;
+  return HbsphMorrisBeta(sim->P->wdist[i], sim->P->wdist[j], sim->wall_beta_max);
+}
+
+/* Wall distances of all local particles at their current positions (with -wall_velocity morris). */
+PetscErrorCode HbsphUpdateWallDistances(HbsphSim sim);
 
 /* sim.c */
 PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim);

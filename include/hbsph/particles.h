@@ -35,6 +35,7 @@ typedef struct {
   PetscReal *av;      /* viscous acceleration, dim */
   PetscReal *vol;     /* m / rho (HbsphParticlesComputeVolumes) */
   PetscReal *prho2;   /* p / rho^2 (HbsphParticlesComputeVolumes) */
+  PetscReal *wdist;   /* distance to the nearest wall surface (-wall_velocity morris) */
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;
 

@@ -10,6 +10,18 @@ static inline PetscReal HbsphViscousK(PetscReal m_j, PetscReal rho_i, PetscReal 
   return -4.0 * m_j * F * r2 / (rho_i * (rho_i + rho_j) * (r2 + eta2));
 }
 
+/* The velocity a wall particle j shows fluid particle i, as u_i - u_j = beta u_i (PHYSICS.md "Walls"):
+   beta = 1 for walls at rest (the paper), or Morris, Fox & Zhu (1997)'s extrapolation of the fluid velocity
+   through the wall, u_j = -(d_j / d_i) u_i, beta = min(beta_max, 1 + d_j / d_i) with d_i, d_j >= 0 the
+   distances to the wall surface: the velocity vanishes on the surface for a profile linear near it. A
+   fluid particle on the surface (d_i = 0) takes beta_max. */
+static inline PetscReal HbsphMorrisBeta(PetscReal d_i, PetscReal d_j, PetscReal beta_max)
+{
+  if (d_i <= 0.0) return beta_max;
+  const PetscReal b = 1.0 + d_j / d_i;
+  return b < beta_max ? b : beta_max;
+}
+
 typedef enum { HBSPH_VISC_MEAN_ARITHMETIC, HBSPH_VISC_MEAN_HARMONIC } HbsphViscosityMean;
 
 static inline PetscReal HbsphViscosityPairMean(HbsphViscosityMean mean, PetscReal mu_i, PetscReal mu_j)

@@ -33,6 +33,12 @@ static PetscBool FluidInside(HbsphSim sim, const PetscReal *x)
   return (PetscBool)(x[1] > 0.0 && x[1] < poiseuille.H);
 }
 
+/* Distance to the nearer wall plane, y = 0 or y = H, from either side. */
+static PetscReal WallDistance(HbsphSim sim, const PetscReal *x)
+{
+  return PetscMin(PetscAbsReal(x[1]), PetscAbsReal(poiseuille.H - x[1]));
+}
+
 static PetscErrorCode CreateParticles(HbsphSim sim)
 {
   const Poiseuille *s   = &poiseuille;
@@ -98,6 +104,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   scene->exact       = Exact;
   scene->create_particles = CreateParticles;
   scene->fluid_inside     = FluidInside;
+  scene->wall_distance    = WallDistance;
 
   /* Body force and the terms this scene needs: no free surface, walls yes. */
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;

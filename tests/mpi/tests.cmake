@@ -16,3 +16,6 @@ target_link_libraries(bench_neighbours PRIVATE hbsph_core)
 # The physics terms against closed forms and pair-by-pair sums; the Picard matrix against the residual.
 hbsph_mpi_test(mpi_terms_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 1)
 hbsph_mpi_test(mpi_terms_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2)
+# ... with the Morris wall velocity and the harmonic mean (the matrix, residual and momentum balance share
+# HbsphWallBeta and HbsphViscosityPairMean; the wall term is what the test adds up pair by pair)
+hbsph_mpi_test(mpi_terms_morris_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -wall_velocity morris -visc_mean harmonic)

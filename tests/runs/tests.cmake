@@ -41,6 +41,20 @@ foreach(s newton picard)
     ARGS ${BENCH} -ny 11 -visc_solver ${s} FIXTURES_REQUIRED lattice11)
 endforeach()
 
+# The same with the Morris wall velocity and the harmonic mean (the most accurate operators measured):
+# the lattice model of these operators gives 0.2191; measured 0.2187: bound 0.23; row by row as above.
+add_test(NAME lattice_reference_morris_ny11 COMMAND ${SYSTEM_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/lattice_reference.py --ny 11
+  --treatment C --mean harmonic --fluid HB --wall-velocity morris --no-profiles --csv ${HBSPH_RUN_OUT}/lattice_ny11_C_morris_harmonic.csv)
+set_tests_properties(lattice_reference_morris_ny11 PROPERTIES LABELS run FIXTURES_SETUP lattice11m)
+hbsph_run_test(run_hb_morris_harmonic_ny11 2 CHECKS --max err_l2_rel=0.23 --equal steady=true --equal status=\"ok\"
+  --lattice ${HBSPH_RUN_OUT}/lattice_ny11_C_morris_harmonic.csv 2e-3
+  ARGS ${BENCH} -ny 11 -wall_velocity morris -visc_mean harmonic FIXTURES_REQUIRED lattice11m)
+# Newtonian channel with the Morris wall velocity, implicit, 2 ranks: lattice model 0.0047 at 21 rows
+# (zero-velocity walls: 0.027); measured 0.0054 (1 rank): bound 0.007.
+hbsph_run_test(run_newtonian_morris_ny21 2 CHECKS --max err_l2_rel=0.007 --equal steady=true
+  ARGS ${BENCH} -ny 21 -rheology newtonian -wall_velocity morris)
+hbsph_run_test(bad_wall_beta_max 2 CHECKS "--fail=-wall_beta_max 0\\.5 is out of range: allowed >= 1" ARGS ${BENCH} -wall_velocity morris -wall_beta_max 0.5)
+
 # The paper's literal fixed point at the convective time step: it must fail and say so (PHYSICS.md: it
 # contracts only below the explicit viscous limit), leaving the last good state written.
 hbsph_run_test(run_hb_fixedpoint_fails 2 CHECKS "--diverge=viscous solve failed.*explicit viscous limit"

@@ -70,6 +70,25 @@ static void test_means(void **state)
   CHECK_REL(HbsphViscosityPairMean(HBSPH_VISC_MEAN_HARMONIC, 0.37, 0.37), 0.37, 1e-15);
 }
 
+static void test_morris_beta(void **state)
+{
+  (void)state;
+  /* Closed forms of beta = min(beta_max, 1 + d_j/d_i) (exact in binary for these values) */
+  assert_true(HbsphMorrisBeta(1.0, 1.0, 2.0) == 2.0);  /* first fluid row, first wall row below the surface */
+  assert_true(HbsphMorrisBeta(2.0, 1.0, 2.0) == 1.5);
+  assert_true(HbsphMorrisBeta(1.0, 0.0, 2.0) == 1.0);  /* wall particle on the surface: at rest, as the paper */
+  assert_true(HbsphMorrisBeta(0.0, 1.0, 2.0) == 2.0);  /* fluid particle on the surface: the cap, no division */
+  assert_true(HbsphMorrisBeta(0.25, 1.0, 2.0) == 2.0); /* capped */
+  assert_true(HbsphMorrisBeta(0.25, 1.0, 1e9) == 5.0);
+  /* Uncapped, the wall velocity u_j = (1 - beta) u_i continues a profile linear in the wall distance,
+     u = a d, through the surface: u_j = -a d_j (the no-slip surface sits where u = 0). */
+  const double a = 0.731, pts[][2] = {{0.3, 0.1}, {1.0, 2.0}, {0.05, 0.049}, {2.5, 0.0}};
+  for (size_t k = 0; k < sizeof pts / sizeof pts[0]; k++) {
+    const double di = pts[k][0], dj = pts[k][1];
+    CHECK_REL((1.0 - HbsphMorrisBeta(di, dj, 1e9)) * a * di - (-a * dj) + 1.0, 1.0, 1e-15);
+  }
+}
+
 static void test_pair_symmetry(void **state)
 {
   (void)state;
@@ -180,6 +199,7 @@ int main(void)
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_K_closed_form),
       cmocka_unit_test(test_means),
+      cmocka_unit_test(test_morris_beta),
       cmocka_unit_test(test_pair_symmetry),
       cmocka_unit_test(test_lattice_laplacian),
   };
