@@ -197,6 +197,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     JsonReal(fp, "hb_tau0", sim->rheo.tau0, PETSC_FALSE);
     JsonReal(fp, "hb_gamma0", sim->rheo.gamma0, PETSC_FALSE);
     fprintf(fp, "  \"viscous_scheme\": \"%s\",\n  \"snes_type\": \"%s\",\n", HbsphViscousSchemes[sim->scheme], snes_type);
+    fprintf(fp, "  \"visc_mean\": \"%s\",\n  \"wall_viscosity\": \"%s\",\n  \"wall_velocity\": \"%s\",\n", HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], HbsphWallVelocities[sim->wall_vel]);
     JsonReal(fp, "theta", sim->theta, PETSC_FALSE);
     fprintf(fp, "  \"steps\": %d,\n", (int)sim->step);
     JsonReal(fp, "t_final", sim->t, PETSC_FALSE);
