@@ -605,6 +605,15 @@ def stiff_cases(a):
     return cases
 
 
+def stiff_class(status, err):
+    """Class of a stiff-case run: 'failed' if hbsph stopped it (diverged, solver failure), whatever its
+    error by then; 'unstable' if it ran on with an error above UNSTABLE_ERR; else its status ('ok' or
+    'time limit')."""
+    if status not in ("ok", "time limit"):
+        return "failed"
+    return "unstable" if err is not None and err > UNSTABLE_ERR else status
+
+
 def study_stiff(a, R, out):
     H, G = bench_float("height"), bench_float("dpdx")
     rows, matrix = [], {}
@@ -852,9 +861,7 @@ def write_doc(a, out, res, meta, doc):
                 r = st["matrix"].get((c, lab))
                 if r is None:
                     continue
-                up = r["err_l2"] is not None and r["err_l2"] > UNSTABLE_ERR
-                key = r["status"] if r["status"] in ("ok", "time limit") and not up else ("unstable" if up else "failed")
-                cls[key].append(c)
+                cls[stiff_class(r["status"], r["err_l2"])].append(c)
             lines.append(f"- **{lab}** (stiff/extreme cases at ny = {a.stiff_ny}): finished stably: {', '.join(cls['ok']) or 'none'}; "
                          f"stable until the time limit: {', '.join(cls['time limit']) or 'none'}; "
                          f"unstable (error above {UNSTABLE_ERR:g}, not stopped): {', '.join(cls['unstable']) or 'none'}; "

@@ -190,6 +190,26 @@ class Parsing(unittest.TestCase):
         self.assertEqual(o, {"ny": "21", "hb_gamma0": "1e-3", "flag": "true"})
 
 
+class Classes(unittest.TestCase):
+    def test_stiff_class(self):
+        # a run hbsph stopped is a failure even when its error had grown past the unstable threshold
+        self.assertEqual(study.stiff_class("failed", 3.39), "failed")
+        self.assertEqual(study.stiff_class("failed", None), "failed")
+        self.assertEqual(study.stiff_class("error", 0.1), "failed")
+        # a run that kept going with an error worse than the fluid at rest is unstable, not stable
+        self.assertEqual(study.stiff_class("time limit", 763.0), "unstable")
+        self.assertEqual(study.stiff_class("ok", study.UNSTABLE_ERR * 1.01), "unstable")
+        self.assertEqual(study.stiff_class("ok", 0.43), "ok")
+        self.assertEqual(study.stiff_class("time limit", 0.9), "time limit")
+        self.assertEqual(study.stiff_class("ok", None), "ok")  # no-flow cases have no relative error
+
+    def test_variants(self):
+        v = study.parse_variants(["morris+harmonic=-wall_velocity morris -visc_mean harmonic", "plain="])
+        self.assertEqual(v, [("morris+harmonic", ["-wall_velocity", "morris", "-visc_mean", "harmonic"]), ("plain", [])])
+        with self.assertRaises(SystemExit):
+            study.parse_variants(["no-equals-sign"])
+
+
 class Fitting(unittest.TestCase):
     def test_order_exact(self):
         dx = [0.05, 0.025, 0.0125, 0.00625]
