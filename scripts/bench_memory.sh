@@ -20,6 +20,7 @@ if [ ! -x "$BUILD/hbsph" ]; then
   cmake --build "$BUILD" -j2 --target hbsph >/dev/null
 fi
 mkdir -p "$OUT"
+exec > >(tee "$OUT/memory.md") # the table also goes to OUT/memory.md (docs/RESULTS.md includes it)
 echo "| scheme | particles at LX1 | max memory (B) | particles at LX2 | max memory (B) | bytes per particle |"
 echo "| --- | --- | --- | --- | --- | --- |"
 for scheme in explicit implicit; do

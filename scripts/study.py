@@ -834,12 +834,12 @@ def write_doc(a, out, res, meta, doc):
                          f"**{conv['fit_l2']:.2f}** (Linf {f(conv['fit_linf'], '.2f')}); pairwise L2 orders "
                          + ", ".join(f"{p[0]}->{p[1]}: {f(p[2], '.2f')}" for p in conv["pairs"])
                          + ("" if conv["all_steady"] else " (NOT all runs reached steady state: these are errors at the end of the run)") + ".")
+        else:
+            lines.append("- **Convergence order**: not available (fewer than two finished resolutions).")
         for sr in conv.get("variants", []):
             errs = ", ".join(f"{g[0]}: {g[2]:.4g}" for g in sr["good"])
             lines.append(f"- **{sr['label']}** (`{sr['options']}`): relative L2 {errs or 'none finished'}; order "
                          f"{f(sr['fit_l2'], '.2f')} (least squares).")
-        else:
-            lines.append("- **Convergence order**: not available (fewer than two finished resolutions).")
     wp = res.get("workprec")
     if wp:
         for b in wp["best"]:
@@ -956,10 +956,15 @@ def write_doc(a, out, res, meta, doc):
                             "exact plug to"],
                            [[r[0], f(r[1], ".4g"), r[2], f(r[3], ".3f"), f(r[4], ".4g"), f(r[5], ".4g"), f(r[6], ".4g"),
                              f(r[7], ".4g")] for r in yl["rows"]]), ""]
-    bench = os.path.join(REPO, "results", "bench_phases", "phases.md")
-    if os.path.exists(bench):
-        with open(bench) as fb:
-            lines += ["## Phase benchmark (`scripts/bench_phases.sh`, its last run)", "", fb.read(), ""]
+    benches = [("bench_phases", "Phase benchmark at 81 rows (`bash scripts/bench_phases.sh`, its last run)", "phases.md"),
+               ("bench_phases_1e5", "Phase benchmark at 1e5 particles (`LX=7.1875 MAX_STEPS=40 OUT=results/bench_phases_1e5 "
+                "bash scripts/bench_phases.sh`, its last run)", "phases.md"),
+               ("bench_memory", "Memory per particle (`bash scripts/bench_memory.sh`, its last run)", "memory.md")]
+    for folder, title, fn in benches:
+        bench = os.path.join(REPO, "results", folder, fn)
+        if os.path.exists(bench):
+            with open(bench) as fb:
+                lines += [f"## {title}", "", f"Made {binary_time(bench)}.", "", fb.read(), ""]
     with open(doc, "w") as fo:
         fo.write("\n".join(lines).rstrip() + "\n")
 
