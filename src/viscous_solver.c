@@ -217,7 +217,9 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
       /* Inexact Newton: GMRES to 1e-3 and the Picard matrix and its AMG built once per time step (lag 2:
          the solve takes about 2 iterations). Measured at -ny 21 to steady state, 1 rank: the same error to
          9 digits, 2.11 instead of 2.00 Newton and 12.1 instead of 19.5 GMRES iterations per step, 17.3
-         instead of 24.5 residuals per step, 30% less wall time (-snes_ksp_ew: 6.4 Newton its, slower). */
+         instead of 24.5 residuals per step, 30% less wall time (-snes_ksp_ew: 6.4 Newton its, slower).
+         The loose inner tolerance costs Newton iterations as the resolution grows: at -ny 81 (2 ranks)
+         -ksp_rtol 1e-5 with the lag takes 160 s and 2.00 its/step against 230 s and 2.96 (README). */
       PetscCall(KSPSetTolerances(ksp, 1e-3, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
       PetscCall(SNESSetLagJacobian(vs->snes, 2));
       PetscCall(SNESSetLagPreconditioner(vs->snes, 2));
