@@ -8,17 +8,13 @@
 #   STEPS (20), OUT (results/bench_memory).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source scripts/mpi_env.sh
-BUILD=${1:-build-study}
+BENCH_BUILD=${1:-build-study}
+source scripts/bench_env.sh
 NY=${NY:-81}
 LX1=${LX1:-0.6125}
 LX2=${LX2:-1.8375}
 STEPS=${STEPS:-20}
 OUT=${OUT:-results/bench_memory}
-if [ ! -x "$BUILD/hbsph" ]; then
-  cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >/dev/null
-  cmake --build "$BUILD" -j2 --target hbsph >/dev/null
-fi
 mkdir -p "$OUT"
 exec > >(tee "$OUT/memory.md") # the table also goes to OUT/memory.md (docs/RESULTS.md includes it)
 echo "| scheme | particles at LX1 | max memory (B) | particles at LX2 | max memory (B) | bytes per particle |"

@@ -12,8 +12,8 @@
 # Run it alone: the timings mean something only when nothing else runs on the cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-source scripts/mpi_env.sh
-BUILD=${1:-build-study}
+BENCH_BUILD=${1:-build-study}
+source scripts/bench_env.sh
 NY=${NY:-81}
 MAX_STEPS=${MAX_STEPS:-200}
 RANKS=${RANKS:-"1 2"}
@@ -21,10 +21,6 @@ SCHEMES=${SCHEMES:-"explicit implicit"}
 OUT=${OUT:-results/bench_phases}
 EXTRA=${EXTRA:-}
 if [ -n "${LX:-}" ]; then EXTRA="-lx $LX $EXTRA"; fi
-if [ ! -x "$BUILD/hbsph" ]; then
-  cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release >/dev/null
-  cmake --build "$BUILD" -j2 --target hbsph >/dev/null
-fi
 mkdir -p "$OUT"
 for scheme in $SCHEMES; do
   for np in $RANKS; do
