@@ -216,6 +216,11 @@ class Lattice:
         b = np.full(self.nf, G / RHO)
         return A, b
 
+    def picard_step(self, uf, rh):
+        """The velocities that solve A(mu(uf)) u = b: one Picard iteration."""
+        A, b = self.matrix(self.row_mu(uf, rh))
+        return np.linalg.solve(A, b)
+
     def residual(self, uf, rh):
         A, b = self.matrix(self.row_mu(uf, rh))
         return A @ uf - b
@@ -227,8 +232,7 @@ class Lattice:
         info = dict(picard=0, newton=0)
         conv = False
         for it in range(1, max_picard + 1):
-            A, b = self.matrix(self.row_mu(u, rh))
-            un = np.linalg.solve(A, b)
+            un = self.picard_step(u, rh)
             ch = np.max(np.abs(un - u)) / np.max(np.abs(un))
             u = un
             info["picard"] = it
@@ -253,8 +257,7 @@ class Lattice:
                 if lam > 1e-3:
                     un = u + lam * du
                 else:
-                    A, b = self.matrix(self.row_mu(u, rh))
-                    un = np.linalg.solve(A, b)
+                    un = self.picard_step(u, rh)
                     info["picard_in_newton"] += 1
                 ch = np.max(np.abs(un - u)) / np.max(np.abs(un))
                 u = un

@@ -339,7 +339,7 @@ def study_convergence(a, R, out):
         umax = max(float(np.max(ue)), 1e-300)
         for ny, dx, e2, einf, rec in good:
             pr = L.read_profile(rec["dir"])
-            ys, ux, uxe = row_means(pr["y"], pr["ux"], pr["ux_exact"], dx=dx)
+            ys, ux, uxe = L.row_means(pr["y"], pr["ux"], pr["ux_exact"], dx=dx)
             a1.plot(ys, ux, "o", ms=3, label=f"ny={ny}")
             a2.plot(ys, (ux - uxe) / umax, "o-", ms=3, label=f"ny={ny}")
         a1.set_xlabel("y (m)")
@@ -357,7 +357,7 @@ def study_convergence(a, R, out):
         fig.savefig(os.path.join(out, "convergence_profile.png"), dpi=120)
         plt.close(fig)
         figs.append("convergence_profile.png")
-    variants = convergence_variants(a, R, out, H, figs)
+    variants = convergence_variants(a, R, out, H, figs, [(g[1], g[2]) for g in good])
     return {"rows": rows, "fit_l2": p2, "fit_linf": pinf, "pairs": pair_rows, "figs": figs,
             "n_good": len(good), "all_steady": all(g[4].get("steady") for g in good), "variants": variants}
 
@@ -373,9 +373,10 @@ def parse_variants(items):
     return out
 
 
-def convergence_variants(a, R, out, H, figs):
+def convergence_variants(a, R, out, H, figs, main):
     """The convergence series again with other operators (e.g. -wall_velocity morris -visc_mean harmonic)
-    or the Newtonian channel: errors, pairwise and fitted orders, one figure with every series."""
+    or the Newtonian channel: errors, pairwise and fitted orders, one figure with every series and the
+    main one (main: its (dx, relative L2) points)."""
     solver, theta = REFERENCE
     series = []
     for label, extra in a.conv_variants:
@@ -399,9 +400,8 @@ def convergence_variants(a, R, out, H, figs):
                "wall_seconds", "snes_per_step", "ksp_per_step"], [r for sr in series for r in sr["rows"]])
     plt = plt_module()
     fig, ax = plt.subplots(figsize=(6.0, 4.4))
-    conv = [(r[1], r[2]) for r in read_rows(os.path.join(out, "convergence.csv")) if r[4] == "ok" and r[2]]
-    if conv:
-        ax.loglog([c[0] for c in conv], [c[1] for c in conv], "ko-", label="benchmark (paper's operators)")
+    if main:
+        ax.loglog([c[0] for c in main], [c[1] for c in main], "ko-", label="benchmark (paper's operators)")
     for sr in series:
         if sr["good"]:
             lab = sr["label"] + (f" (order {sr['fit_l2']:.2f})" if sr["fit_l2"] is not None else "")
@@ -423,19 +423,6 @@ def save_dx_figure(plt, fig, ax, ylabel, title, path, figs, fontsize):
     plt.close(fig)
     figs.append(os.path.basename(path))
 
-
-def read_rows(path):
-    """(ny, dx, err_l2, err_linf, status) rows of convergence.csv."""
-    rows = []
-    with open(path) as f:
-        for r in csv.DictReader(f):
-            fl = lambda k: float(r[k]) if r.get(k) not in (None, "") else None  # noqa: E731
-            rows.append((int(r["ny"]), fl("dx"), fl("err_l2_rel"), fl("err_linf_rel"), r["status"]))
-    return rows
-
-
-def row_means(y, *cols, dx=None):
-    return L.row_means(y, *cols, dx=dx)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -628,9 +615,9 @@ def study_stiff(a, R, out):
             name = f"stiff_ny{a.stiff_ny}_{label.replace('=', '')}_{solver}" + (f"_th{th:g}" if th is not None else "")
             rec = R.run(name, case_opts(a.stiff_ny, solver, th if th is not None else 1.0, a.stiff_common, extra),
                         a.stiff_budget.get(solver, a.stiff_timeout), "stiff")
-            blowing_up = rec["err_l2"] is not None and rec["err_l2"] > UNSTABLE_ERR
-            stable = rec["status"] in ("ok", "time limit") and not blowing_up
-            if blowing_up and rec["status"] in ("ok", "time limit"):
+            cls = stiff_class(rec["status"], rec["err_l2"])
+            stable = cls in ("ok", "time limit")
+            if cls == "unstable":
                 verdict = (f"UNSTABLE: no divergence detected yet, but the error grew to {L.fmt(rec['err_l2'])} "
                            f"(worse than the fluid at rest) by t = {L.fmt(rec['t'])}, dt {L.fmt(rec['dt_last'])}")
             elif rec["status"] == "ok":
@@ -720,7 +707,7 @@ def study_yield(a, R, out):
             band = L.unyielded_band(pr["y"], pr["gammadot"], g0, H, dx=dx)
             rows.append([lab, r["t"], len(yl), float(np.mean(yl)), band[0] if band else None, band[1] if band else None,
                          H / 2 - y0, H / 2 + y0, r["status"]])
-            ys, gd = row_means(pr["y"], pr["gammadot"], dx=dx)
+            ys, gd = L.row_means(pr["y"], pr["gammadot"], dx=dx)
             axes[0][-1].semilogx(np.maximum(gd, 1e-12), ys, "o-", ms=3, label=f"t = {L.fmt(r['t'])}")
         axes[0][0].set_ylabel("y (m)")
         axes[0][0].legend(fontsize=7, loc="lower right")
@@ -930,7 +917,7 @@ def write_doc(a, out, res, meta, doc):
                 metric = f"e={f(r['err_l2'])}" if r["err_l2"] is not None else f"max|u|={f(r['umax'])}"
                 its = f", {f(r['snes_per_step'], '.3g')}/{f(r['ksp_per_step'], '.3g')} its" if r["snes_per_step"] else ""
                 dt = f", dt {f(r['dt_last'])}" if r["dt_last"] is not None else ""
-                if r["err_l2"] is not None and r["err_l2"] > UNSTABLE_ERR and r["status"] in ("ok", "time limit"):
+                if stiff_class(r["status"], r["err_l2"]) == "unstable":
                     row.append(f"**UNSTABLE** ({r['status']}, t={f(r['t'])}) {metric}{its}{dt}")
                 elif r["status"] == "ok":
                     row.append(f"ok {metric}{its}{dt}, {f(r['wall'], '.3g')} s")

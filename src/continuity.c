@@ -39,7 +39,6 @@ HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
 
-  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal M[9] = {0}, Minv[9], g[HBSPH_MAX_DIM] = {0, 0, 0};
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
@@ -83,7 +82,6 @@ HBSPH_INLINE void ContinuityLoop(const PetscInt d, HbsphSim sim)
   HbsphParticles *P    = sim->P;
   const PetscReal coef = sim->delta * sim->h * sim->eos.c0;
 
-  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal div = 0.0, Di = 0.0;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {

@@ -6,7 +6,6 @@ HBSPH_INLINE void PressureLoop(const PetscInt d, HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
 
-  if (sim->terms.pressure) HbsphParticlesComputeVolumes(P, PETSC_TRUE);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0};
     if (sim->terms.pressure) {

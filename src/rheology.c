@@ -31,7 +31,6 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal 
 {
   HbsphParticles *P = sim->P;
 
-  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal G[9] = {0}, dmu;
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {

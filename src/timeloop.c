@@ -96,6 +96,7 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, d));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
   if (sim->terms.pressure || sim->terms.walls) PetscCall(HbsphComputePressure(sim));
+  HbsphParticlesComputeVolumes(P, sim->terms.pressure); /* rho and p are fixed for the rest of the step */
   if (sim->terms.continuity) {
     if (sim->terms.delta_sph) PetscCall(HbsphComputeDensityGradient(sim));
     PetscCall(HbsphComputeContinuity(sim));
@@ -208,6 +209,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   if (!sim->restarted) {
     /* The viscosity of the initial state sets the first explicit viscous limit. */
     PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
+    HbsphParticlesComputeVolumes(P, PETSC_FALSE);
     if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
     sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
     {
@@ -275,6 +277,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   PetscCall(HbsphHaloUpdatePositions(sim->D, P));
   PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE); /* the last step changed rho */
   if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
   PetscCall(HbsphOutputSnapshot(sim));

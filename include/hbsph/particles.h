@@ -33,8 +33,8 @@ typedef struct {
   PetscReal *xref;    /* position at the last neighbour-list build, dim */
   PetscReal *shift;   /* ghosts: periodic shift added to the owner's position, dim */
   PetscReal *av;      /* viscous acceleration, dim */
-  PetscReal *vol;     /* m / rho (HbsphParticlesComputeVolumes) */
-  PetscReal *prho2;   /* p / rho^2 (HbsphParticlesComputeVolumes) */
+  PetscReal *vol;     /* m / rho, read by the pair loops: set by HbsphParticlesComputeVolumes whenever rho changes */
+  PetscReal *prho2;   /* p / rho^2, read by the pressure term: likewise, whenever p changes */
   PetscReal *wdist;   /* distance to the nearest wall surface (-wall_velocity morris) */
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;

@@ -48,6 +48,7 @@ static PetscErrorCode TestUniformPressure(HbsphSim sim)
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;
   for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) P->rho[i] = 1.01 * sim->eos.rho0;
   PetscCall(HbsphComputePressure(sim));
+  HbsphParticlesComputeVolumes(P, PETSC_TRUE);
   PetscCall(HbsphComputePressureAcceleration(sim));
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal scale = 0.0, a = 0.0;
@@ -89,6 +90,7 @@ static PetscErrorCode TestLinearGradient(HbsphSim sim)
   PetscFunctionBeginUser;
   /* from each particle's local position (ghosts carry their periodic shift), so the field is linear locally */
   for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) P->rho[i] = 1.0 + HbsphDot(d, g, &P->x[i * d]);
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   PetscCall(HbsphComputeDensityGradient(sim));
   for (PetscInt i = 0; i < P->n_fluid; i++)
     for (PetscInt k = 0; k < d; k++) worst = PetscMax(worst, PetscAbsReal(P->gradrho[i * d + k] - g[k]));
@@ -114,6 +116,7 @@ static PetscErrorCode TestMomentum(HbsphSim sim)
     for (PetscInt k = 0; k < d; k++) P->u[i * d + k] = HbsphIsFluid(P, i) ? Hash01(P->gid[i], 13 + k) - 0.5 : 0.0;
   }
   sim->terms.body_force = PETSC_FALSE;
+  HbsphParticlesComputeVolumes(P, PETSC_TRUE);
   PetscCall(HbsphComputePressureAcceleration(sim));
   PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
   for (PetscInt i = 0; i < P->n_fluid; i++) {
@@ -166,6 +169,7 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
     for (PetscInt k = 0; k < d; k++) P->u[i * d + k] = HbsphIsFluid(P, i) ? Hash01(P->gid[i], 22 + k) : 0.0;
   }
   sim->dt = 1e-3;
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphViscousSolverPrepare(sim->vs));
   PetscCall(HbsphViscousSolverGetObjects(sim->vs, &snes, &U, &B, &A));
