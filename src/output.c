@@ -48,14 +48,16 @@ static PetscErrorCode HistoryDestroy(void)
   PetscFunctionReturn(0);
 }
 
-/* mkdir -p. *err is 0 or the errno of the failing step. */
-static PetscErrorCode MakePath(const char path[], int *err)
+/* mkdir -p, remembering the directories it made (so that a refusal can remove them again). *err is 0 or
+   the errno of the failing step; made[0..*nmade) are the created paths, outermost first. */
+static PetscErrorCode MakePath(const char path[], int *err, char made[][PETSC_MAX_PATH_LEN], int maxmade, int *nmade)
 {
   char        buf[PETSC_MAX_PATH_LEN];
   struct stat st;
 
   PetscFunctionBeginUser;
-  *err = 0;
+  *err   = 0;
+  *nmade = 0;
   PetscCall(PetscStrncpy(buf, path, sizeof(buf)));
   for (char *c = buf + 1;; c++) {
     const char save = *c;
@@ -68,43 +70,45 @@ static PetscErrorCode MakePath(const char path[], int *err)
         *err = e == EEXIST ? ENOTDIR : e;
         PetscFunctionReturn(0);
       }
-    }
+    } else if (*nmade < maxmade) PetscCall(PetscStrncpy(made[(*nmade)++], buf, PETSC_MAX_PATH_LEN));
     *c = save;
     if (!save) break;
   }
   PetscFunctionReturn(0);
 }
 
-/* Create dir if missing and check a file can be created in it (and removed again). */
+/* Create dir if missing and check a file can be created in it (and removed again); on failure, remove
+   the directories this call made, so that a refused run leaves nothing behind. */
 static PetscErrorCode OutputDirCheck(const char dir[], int *err)
 {
-  char probe[PETSC_MAX_PATH_LEN];
-  int  fd;
+  char probe[PETSC_MAX_PATH_LEN], made[64][PETSC_MAX_PATH_LEN];
+  int  fd, nmade = 0;
 
   PetscFunctionBeginUser;
-  PetscCall(MakePath(dir, err));
-  if (*err) PetscFunctionReturn(0);
-  PetscCall(PetscSNPrintf(probe, sizeof(probe), "%s/.hbsph_write_test.%d", dir, (int)getpid()));
-  fd = open(probe, O_WRONLY | O_CREAT | O_EXCL, 0600);
-  if (fd < 0) {
-    *err = errno;
-    PetscFunctionReturn(0);
+  PetscCall(MakePath(dir, err, made, 64, &nmade));
+  if (!*err) {
+    PetscCall(PetscSNPrintf(probe, sizeof(probe), "%s/.hbsph_write_test.%d", dir, (int)getpid()));
+    fd = open(probe, O_WRONLY | O_CREAT | O_EXCL, 0600);
+    if (fd < 0) *err = errno;
+    else if (close(fd) || unlink(probe)) *err = errno;
   }
-  if (close(fd) || unlink(probe)) *err = errno;
+  if (*err)
+    for (int k = nmade - 1; k >= 0; k--) (void)rmdir(made[k]);
   PetscFunctionReturn(0);
 }
 
+/* The last check before the run: the output directory can be written and holds no earlier results; it is
+   created here (and removed again if it cannot be used). */
 PetscErrorCode HbsphOutputPrepare(HbsphSim sim)
 {
-  int err = 0;
+  int    err = 0;
+  size_t len;
 
   PetscFunctionBeginUser;
   PetscCheck(sim->output_dir[0], sim->comm, PETSC_ERR_USER_INPUT, "-output_dir must not be empty");
+  PetscCall(PetscStrlen(sim->output_dir, &len));
+  PetscCheck(len < PETSC_MAX_PATH_LEN - 64, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %.40s... is out of range: allowed up to %d characters (room for the file names in it)", sim->output_dir, PETSC_MAX_PATH_LEN - 65);
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_OUTPUT, 0, 0, 0, 0));
-  if (sim->rank == 0) PetscCall(OutputDirCheck(sim->output_dir, &err));
-  PetscCallMPI(MPI_Bcast(&err, 1, MPI_INT, 0, sim->comm));
-  PetscCall(PetscLogEventEnd(HBSPH_EVENT_OUTPUT, 0, 0, 0, 0));
-  PetscCheck(!err, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s cannot be written: %s", sim->output_dir, strerror(err));
   {
     /* An earlier run's results are never overwritten unless the user asks. */
     const PetscBool overwrite = sim->output_overwrite;
@@ -120,6 +124,10 @@ PetscErrorCode HbsphOutputPrepare(HbsphSim sim)
     PetscCallMPI(MPI_Bcast(&exists, 1, MPIU_BOOL, 0, sim->comm));
     PetscCheck(!exists || overwrite || sim->restarted, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s already holds the results of an earlier run: choose another -output_dir, or pass -output_overwrite to replace them", sim->output_dir);
   }
+  if (sim->rank == 0) PetscCall(OutputDirCheck(sim->output_dir, &err));
+  PetscCallMPI(MPI_Bcast(&err, 1, MPI_INT, 0, sim->comm));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_OUTPUT, 0, 0, 0, 0));
+  PetscCheck(!err, sim->comm, PETSC_ERR_USER_INPUT, "-output_dir %s cannot be written: %s", sim->output_dir, strerror(err));
   PetscCall(PetscInfo(NULL, "Snapshots go to %s\n", sim->output_dir));
   PetscFunctionReturn(0);
 }

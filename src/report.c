@@ -2,6 +2,7 @@
    files summary.json, profile.csv and error_history.csv (written to a temporary name and renamed, so a
    run killed mid-write never leaves a truncated report). */
 #include <hbsph/hbsph.h>
+#include <hbsph/preflight.h>
 #include <errno.h>
 #include <unistd.h>
 
@@ -274,7 +275,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   char                 snes_type[64] = "none";
   struct _n_HbsphSummary summary = {NULL, 0, 0};
   HbsphSummary         S = &summary;
-  PetscReal            ke, umax, unyielded;
+  PetscReal            ke, umax, unyielded, mem_estimate, mem_peak;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_IO));
@@ -285,6 +286,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSimComputeError(sim, &sim->err_l2, &sim->err_linf));
   PetscCall(HbsphSimComputeIntegrals(sim, &ke, &umax, &unyielded));
   PetscCall(WriteProfile(sim));
+  PetscCall(HbsphMemoryReport(sim, &mem_estimate, &mem_peak));
   if (sim->vs) {
     SNESType t;
     PetscCall(HbsphViscousSolverGetSNESType(sim->vs, &t));
@@ -325,6 +327,8 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddReal(S, "ksp_per_step", sim->solves ? (PetscReal)sim->ksp_its / sim->solves : 0.0));
   PetscCall(HbsphSummaryAddInt(S, "rebuilds", sim->D->n_rebuilds));
   PetscCall(HbsphSummaryAddInt(S, "repartitions", sim->D->n_partitions));
+  PetscCall(HbsphSummaryAddReal(S, "memory_estimate_bytes", mem_estimate)); /* the preflight's estimate (src/preflight.c) */
+  PetscCall(HbsphSummaryAddReal(S, "memory_peak_bytes", mem_peak));         /* peak resident memory, summed over ranks */
   PetscCall(HbsphSummaryAddReal(S, "u_max", umax));
   PetscCall(HbsphSummaryAddReal(S, "kinetic_energy", ke));
   PetscCall(HbsphSummaryAddReal(S, "unyielded_fraction", unyielded));

@@ -1,5 +1,6 @@
 /* The simulation object: options (each validated where it is read), set-up and the run summary. */
 #include <hbsph/hbsph.h>
+#include <hbsph/errors.h>
 
 const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
 const char *const HbsphViscosityMeans[] = {"arithmetic", "harmonic", "HbsphViscosityMean", "HBSPH_VISC_MEAN_", NULL};
@@ -266,28 +267,66 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
   PetscFunctionReturn(0);
 }
 
-/* Unused options are an error (a misspelled option must not be silently ignored) unless
-   -allow_unused_options is given. Viewer options (-ksp_view, -snes_view, -mat_view, ...) are queried
-   only when the object is viewed, later in the run, so they are not judged here. */
+/* The command line as a whole, once every options function has run: an option that takes a value but was
+   given none (PETSc would silently keep the default), a value too long for any of hbsph's buffers, and
+   options that this run does not use (misspelled, or not applicable to this configuration) are refused
+   in one line, with the nearest known option name as a hint, unless -allow_unused_options. Viewer options
+   (-ksp_view, -snes_view, -mat_view, ...) are queried only when the object is viewed, later in the run,
+   so they are not judged here. The known names and which take values come from errors.c. */
 PetscErrorCode HbsphSimCheckOptionsUsed(HbsphSim sim)
 {
-  PetscInt  n, bad = 0;
-  char    **names, **values;
+  PetscInt        n, bad = 0;
+  char          **names, **values, *all = NULL, msg[2048] = "";
   const PetscBool allow = sim->allow_unused_options;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
-  for (PetscInt i = 0; i < n; i++) {
-    size_t    len;
-    PetscBool viewer = PETSC_FALSE;
-    PetscCall(PetscStrlen(names[i], &len));
-    if (len >= 4 && !strcmp(names[i] + len - 4, "view")) viewer = PETSC_TRUE;
-    if (strstr(names[i], "_view_") || strstr(names[i], "view_")) viewer = PETSC_TRUE;
-    if (viewer) continue;
-    PetscCall(PetscPrintf(sim->comm, "hbsph: option -%s%s%s was not used by this run%s\n", names[i], values[i] ? " " : "", values[i] ? values[i] : "", allow ? " (allowed by -allow_unused_options)" : ""));
-    bad++;
+  /* decided on rank 0 (where PETSc prints the help text the known names come from) and broadcast */
+  if (sim->rank == 0) {
+    char *save = NULL, *prev = NULL;
+    PetscCall(PetscOptionsGetAll(NULL, &all));
+    for (char *t = strtok_r(all, " ", &save); !msg[0]; t = strtok_r(NULL, " ", &save)) {
+      PetscBool key = PETSC_FALSE, takes_value, used;
+      if (t) PetscCall(PetscOptionsValidKey(t, &key));
+      if (prev && (!t || key) && HbsphOptionKnown(prev, &takes_value) && takes_value) {
+        PetscCall(PetscOptionsUsed(NULL, prev + 1, &used));
+        if (used) PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s: needs a value (see -help for what it takes)", prev));
+      }
+      if (!t) break;
+      if (!key && strlen(t) >= PETSC_MAX_PATH_LEN - 1) PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s %.40s... is out of range: allowed values up to %d characters", prev ? prev : "an option", t, PETSC_MAX_PATH_LEN - 2));
+      prev = key ? t : NULL;
+    }
+    PetscCall(PetscFree(all));
+    if (!msg[0]) {
+      PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+      for (PetscInt i = 0; i < n; i++) {
+        size_t      len, mlen;
+        PetscBool   viewer = PETSC_FALSE;
+        char        dashed[256], item[512];
+        const char *hint;
+        PetscCall(PetscStrlen(names[i], &len));
+        if (len >= 4 && !strcmp(names[i] + len - 4, "view")) viewer = PETSC_TRUE;
+        if (strstr(names[i], "_view_") || strstr(names[i], "view_")) viewer = PETSC_TRUE;
+        if (viewer) continue;
+        PetscCall(PetscSNPrintf(dashed, sizeof(dashed), "-%s", names[i]));
+        hint = HbsphOptionNearest(dashed);
+        if (allow) {
+          PetscCall(PetscPrintf(PETSC_COMM_SELF, "hbsph: option %s%s%.40s was not used by this run (allowed by -allow_unused_options)\n", dashed, values[i] ? " " : "", values[i] ? values[i] : ""));
+          continue;
+        }
+        PetscCall(PetscSNPrintf(item, sizeof(item), "%s%s%s%.40s: not used by this run%s%s%s", bad ? "; " : "", dashed, values[i] ? " " : "", values[i] ? values[i] : "", hint ? " (did you mean " : "", hint ? hint : "", hint ? "?)" : ""));
+        PetscCall(PetscStrlen(msg, &mlen));
+        if (mlen + strlen(item) < sizeof(msg) - 64) PetscCall(PetscStrlcat(msg, item, sizeof(msg)));
+        bad++;
+      }
+      PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+      if (bad) {
+        char tail[64];
+        PetscCall(PetscSNPrintf(tail, sizeof(tail), "; -allow_unused_options accepts %s", bad > 1 ? "them" : "it"));
+        PetscCall(PetscStrlcat(msg, tail, sizeof(msg)));
+      }
+    }
   }
-  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
-  PetscCheck(!bad || allow, sim->comm, PETSC_ERR_USER_INPUT, "%" PetscInt_FMT " option(s) not used (misspelled, or not applicable to this configuration): see above; -allow_unused_options accepts them", bad);
+  PetscCallMPI(MPI_Bcast(msg, (PetscMPIInt)sizeof(msg), MPI_CHAR, 0, sim->comm));
+  PetscCheck(!msg[0], sim->comm, PETSC_ERR_USER_INPUT, "%s", msg);
   PetscFunctionReturn(0);
 }

@@ -7,7 +7,10 @@ Checks (each may repeat):
   --max KEY=VALUE      summary.json[KEY] <= VALUE
   --min KEY=VALUE      summary.json[KEY] >= VALUE
   --equal KEY=VALUE    summary.json[KEY] == VALUE (compared as JSON text: true, "ok", 42)
-  --fail REGEX         refused input: the run must exit non-zero, print REGEX, and leave --out as it was
+  --ratio A/B=LO:HI    LO <= summary.json[A] / summary.json[B] <= HI
+  --fail REGEX         refused input: exit code 64 (every rank), the whole output one line
+                       "hbsph: error: ..." matching REGEX (no PETSc trace, no MPI banner, no per-rank
+                       copies), and --out left as it was
   --diverge REGEX      a run that starts and then fails: non-zero exit, REGEX printed, and a
                        summary.json with status "failed" (the last good state is written)
   --same-key DIR KEY   summary.json[KEY] equals DIR/summary.json[KEY]
@@ -66,6 +69,7 @@ def main():
     ap.add_argument("--max", action="append", default=[])
     ap.add_argument("--min", action="append", default=[])
     ap.add_argument("--equal", action="append", default=[])
+    ap.add_argument("--ratio", action="append", default=[])
     ap.add_argument("--fail")
     ap.add_argument("--diverge")
     ap.add_argument("--same-profile", nargs=2, metavar=("DIR", "TOL"))
@@ -89,10 +93,13 @@ def main():
     print(out[-6000:])
     failures = []
     if a.fail:
-        if p.returncode == 0:
-            failures.append("expected a non-zero exit, got 0")
-        if not re.search(a.fail, out):
-            failures.append(f"expected the output to match {a.fail!r}")
+        lines = [l for l in out.splitlines() if l.strip()]
+        if p.returncode != 64:
+            failures.append(f"expected exit code 64 (a refusal), got {p.returncode}")
+        if len(lines) != 1 or not lines[0].startswith("hbsph: error: "):
+            failures.append(f"expected one line 'hbsph: error: ...', got {len(lines)} lines")
+        elif not re.search(a.fail, lines[0]):
+            failures.append(f"expected the line to match {a.fail!r}")
         after = set(os.listdir(a.out)) if os.path.isdir(a.out) else None
         if after != before:
             failures.append(f"the refused run changed {a.out}: before {before}, after {after}")
@@ -132,6 +139,15 @@ def main():
                 print(f"check {key} = {json.dumps(s.get(key))} == {val}: {'ok' if ok else 'FAILED'}")
                 if not ok:
                     failures.append(f"{key} = {s.get(key)} not == {val}")
+            for spec in a.ratio:
+                keys, rng = spec.split("=")
+                ka, kb = keys.split("/")
+                lo, hi = map(float, rng.split(":"))
+                r = s[ka] / s[kb] if s.get(ka) is not None and s.get(kb) else None
+                ok = r is not None and lo <= r <= hi
+                print(f"check {ka}/{kb} = {s.get(ka)}/{s.get(kb)} = {r} in [{lo}, {hi}]: {'ok' if ok else 'FAILED'}")
+                if not ok:
+                    failures.append(f"{ka}/{kb} = {r} not in [{lo}, {hi}]")
             for ref_dir, key in a.same_key:
                 with open(os.path.join(ref_dir, "summary.json")) as f:
                     ref = json.load(f)

@@ -7,7 +7,8 @@ find_program(SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRE
 string(REPLACE ";" " " HBSPH_MPIFLAGS "${MPIEXEC_PREFLAGS}")
 set(HBSPH_RUN ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/run_case.py --hbsph $<TARGET_FILE:hbsph> --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}")
 set(HBSPH_RUN_OUT ${CMAKE_CURRENT_BINARY_DIR}/run-out)
-set(HBSPH_RUN_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader,tcp;OMPI_MCA_btl_vader_single_copy_mechanism=none")
+# orte_execute_quiet: no mpiexec banner when a rank exits non-zero (a refusal is one line, see errors.h)
+set(HBSPH_RUN_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader,tcp;OMPI_MCA_btl_vader_single_copy_mechanism=none;OMPI_MCA_orte_execute_quiet=1")
 
 # hbsph_run_test(name ranks CHECKS ... ARGS ...)
 function(hbsph_run_test name ranks)
@@ -53,7 +54,7 @@ hbsph_run_test(run_hb_morris_harmonic_ny11 2 CHECKS --max err_l2_rel=0.23 --equa
 # (zero-velocity walls: 0.027); measured 0.0054 (1 rank): bound 0.007.
 hbsph_run_test(run_newtonian_morris_ny21 2 CHECKS --max err_l2_rel=0.007 --equal steady=true
   ARGS ${BENCH} -ny 21 -rheology newtonian -wall_velocity morris)
-hbsph_run_test(bad_wall_beta_max 2 CHECKS "--fail=-wall_beta_max 0\\.5 is out of range: allowed >= 1" ARGS ${BENCH} -wall_velocity morris -wall_beta_max 0.5)
+hbsph_run_test(bad_wall_beta_max 2 CHECKS "--fail=-wall_beta_max 0\\.5: allowed >= 1" ARGS ${BENCH} -wall_velocity morris -wall_beta_max 0.5)
 
 # The paper's literal fixed point at the convective time step: it must fail and say so (PHYSICS.md: it
 # contracts only below the explicit viscous limit), leaving the last good state written.
@@ -77,22 +78,23 @@ hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_rank
   --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 snes_iterations --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 steps
   ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS} FIXTURES_REQUIRED ranks1)
 
-# Bad input: refused before any work, naming the option and the allowed range, nothing written.
-hbsph_run_test(bad_ny 2 CHECKS "--fail=-ny 3 is too small: allowed >= 5" ARGS ${BENCH} -ny 3)
-hbsph_run_test(bad_hb_k 2 CHECKS "--fail=-hb_k -1\\.? is out of range: allowed > 0" ARGS ${BENCH} -hb_k -1)
-hbsph_run_test(bad_hb_n 2 CHECKS "--fail=-hb_n 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -hb_n 0)
-hbsph_run_test(bad_tau0 2 CHECKS "--fail=-hb_tau0 -0.5\\.? is out of range: allowed >= 0" ARGS ${BENCH} -hb_tau0 -0.5)
-hbsph_run_test(bad_gamma0 2 CHECKS "--fail=-hb_gamma0 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -hb_gamma0 0)
-hbsph_run_test(bad_rho0 2 CHECKS "--fail=-rho0 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -rho0 0)
-hbsph_run_test(bad_c0 2 CHECKS "--fail=-c0 -1\\.? is out of range: allowed > 0" ARGS ${BENCH} -c0 -1)
-hbsph_run_test(bad_height 2 CHECKS "--fail=-height 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -height 0)
-hbsph_run_test(bad_t_final 2 CHECKS "--fail=-t_final -1\\.? is out of range: allowed > 0" ARGS ${BENCH} -t_final -1)
-hbsph_run_test(bad_theta 2 CHECKS "--fail=-visc_theta 0.2 is out of range: allowed \\[0.5, 1\\]" ARGS ${BENCH} -visc_theta 0.2)
-hbsph_run_test(bad_scene 2 CHECKS "--fail=-scene nope is unknown" ARGS ${BENCH} -scene nope)
-hbsph_run_test(bad_rheology 2 CHECKS "--fail=-rheology nope is unknown" ARGS ${BENCH} -rheology nope)
-hbsph_run_test(bad_solver 2 CHECKS "--fail=visc_solver" ARGS ${BENCH} -visc_solver nope)
-hbsph_run_test(bad_misspelled 2 CHECKS "--fail=option -hb_kk 3 was not used" ARGS ${BENCH} -hb_kk 3)
-hbsph_run_test(bad_options_file 2 CHECKS "--fail=[Uu]nable to open.*no_such.opts" ARGS -options_file ${CMAKE_CURRENT_BINARY_DIR}/no_such.opts)
+# Bad input: refused before any work, naming the option and the allowed range, nothing written: --fail
+# asserts the whole output is the one line "hbsph: error: ..." (rank 0 only), exit code 64 on every rank.
+hbsph_run_test(bad_ny 2 CHECKS "--fail=-ny 3: too small; allowed >= 5" ARGS ${BENCH} -ny 3)
+hbsph_run_test(bad_hb_k 2 CHECKS "--fail=-hb_k -1: allowed > 0" ARGS ${BENCH} -hb_k -1)
+hbsph_run_test(bad_hb_n 2 CHECKS "--fail=-hb_n 0: allowed > 0" ARGS ${BENCH} -hb_n 0)
+hbsph_run_test(bad_tau0 2 CHECKS "--fail=-hb_tau0 -0\\.5: allowed >= 0" ARGS ${BENCH} -hb_tau0 -0.5)
+hbsph_run_test(bad_gamma0 2 CHECKS "--fail=-hb_gamma0 0: allowed > 0" ARGS ${BENCH} -hb_gamma0 0)
+hbsph_run_test(bad_rho0 2 CHECKS "--fail=-rho0 0: allowed > 0" ARGS ${BENCH} -rho0 0)
+hbsph_run_test(bad_c0 2 CHECKS "--fail=-c0 -1: allowed > 0" ARGS ${BENCH} -c0 -1)
+hbsph_run_test(bad_height 2 CHECKS "--fail=-height 0: allowed > 0" ARGS ${BENCH} -height 0)
+hbsph_run_test(bad_t_final 2 CHECKS "--fail=-t_final -1: allowed > 0" ARGS ${BENCH} -t_final -1)
+hbsph_run_test(bad_theta 2 CHECKS "--fail=-visc_theta 0\\.2: allowed \\[0\\.5, 1\\]" ARGS ${BENCH} -visc_theta 0.2)
+hbsph_run_test(bad_scene 2 CHECKS "--fail=-scene nope: unknown; allowed poiseuille" ARGS ${BENCH} -scene nope)
+hbsph_run_test(bad_rheology 2 CHECKS "--fail=-rheology nope: unknown; allowed herschel_bulkley, bingham" ARGS ${BENCH} -rheology nope)
+hbsph_run_test(bad_solver 2 CHECKS "--fail=-visc_solver nope: allowed fixedpoint jacobi picard newton" ARGS ${BENCH} -visc_solver nope)
+hbsph_run_test(bad_misspelled 2 CHECKS "--fail=-hb_kk 3: not used by this run \\(did you mean -hb_k\\?\\)" ARGS ${BENCH} -hb_kk 3)
+hbsph_run_test(bad_options_file 2 CHECKS "--fail=-options_file .*no_such\\.opts: cannot be read" ARGS -options_file ${CMAKE_CURRENT_BINARY_DIR}/no_such.opts)
 add_test(NAME bad_output_dir COMMAND ${HBSPH_RUN} --ranks 2 --out /proc/hbsph_nope "--fail=-output_dir /proc/hbsph_nope cannot be written" -- ${BENCH})
 set_tests_properties(bad_output_dir PROPERTIES LABELS run TIMEOUT 120 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
 # An earlier run's results are not overwritten.
@@ -108,7 +110,7 @@ hbsph_run_test(run_diverges 2 CHECKS "--diverge=diverged.*(non-finite|density|cr
 # steady Mach number (0.6 / 10.67 = 0.056 at 11 rows), so the check must fire during start-up.
 hbsph_run_test(run_diverges_mach 2 CHECKS "--diverge=diverged.*largest speed .* exceeds -mach_max 0.03"
   ARGS ${BENCH} -ny 11 -mach_max 0.03)
-hbsph_run_test(bad_mach_max 2 CHECKS "--fail=-mach_max 0\\.? is out of range: allowed > 0" ARGS ${BENCH} -mach_max 0)
+hbsph_run_test(bad_mach_max 2 CHECKS "--fail=-mach_max 0: allowed > 0" ARGS ${BENCH} -mach_max 0)
 
 # Restart: 2N steps equal N steps, checkpoint, restart, N steps, bitwise on the same ranks.
 hbsph_run_test(restart_straight 2 ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 FIXTURES_SETUP restart_a)
@@ -190,3 +192,44 @@ hbsph_run_test(cavity_ranks2 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/cavity_ran
 # particles' mixing). The resolution study (docs/RESULTS.md) goes to N = 100.
 hbsph_run_test(cavity_ghia_n16 2 CHECKS --max reference_rms=0.055 --min average_samples=50 --equal status=\"ok\"
   ARGS ${CAVITY} -cavity_n 16 -t_final 8 -cavity_average_from 6 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/ghia1982_re100.csv)
+# Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
+hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
+hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)
+hbsph_run_test(bad_dt_below_floor 2 CHECKS "--fail=-dt 1e-13: allowed >= -dt_floor 1e-12" ARGS ${BENCH} -dt 1e-13)
+hbsph_run_test(bad_first_dt 2 CHECKS "--fail=first time step 5\\.55869e-36 is out of range: allowed >= -dt_floor 1e-12" ARGS ${BENCH} -viscous_scheme explicit -hb_k 1e30)
+# -ny 100000000 made a run allocate 1.5 GB in 15 s and go on: 1.2e9 particles are more than PETSc's 32-bit
+# indices hold. Memory: the estimate (100 MB at 11 rows on 2 ranks: 2 x 50 MB + 180 x 2610 B) against a
+# limit of 10 MB given in MiB.
+hbsph_run_test(bad_ny_huge 2 CHECKS "--fail=particle count 1\\.2e\\+09 is out of range: allowed <= 1\\.07e\\+09" ARGS ${BENCH} -ny 100000000)
+hbsph_run_test(bad_memory_limit 2 CHECKS "--fail=particle count 180 is out of range: the run needs about 100 MB on a node .* the node has 10 MB \\(-memory_limit\\); .*-memory_limit 0 to run anyway" ARGS ${BENCH} -ny 11 -memory_limit 9.5367431640625)
+hbsph_run_test(bad_memory_limit_value 2 CHECKS "--fail=-memory_limit -1: allowed >= 0 MiB" ARGS ${BENCH} -memory_limit -1)
+# PETSc options: a value PETSc cannot read, one it reads but fails with in a solve (refused by the trial
+# solve on the initial state), and one that would crash PETSc's GMRES.
+hbsph_run_test(bad_petsc_value 2 CHECKS "--fail=-snes_rtol abc: not a number" ARGS ${BENCH} -snes_rtol abc)
+hbsph_run_test(bad_petsc_type 2 CHECKS "--fail=-ksp_type nope: not a KSP type" ARGS ${BENCH} -ksp_type nope)
+hbsph_run_test(bad_petsc_in_solve 2 CHECKS "--fail=the implicit viscous solve fails on the initial state with the solver options given \\(-snes_max_it -4\\)" ARGS ${BENCH} -snes_max_it -4)
+hbsph_run_test(bad_gmres_restart 2 CHECKS "--fail=-ksp_gmres_restart 100000000: allowed 1 to 10000" ARGS ${BENCH} -ksp_gmres_restart 100000000)
+hbsph_run_test(bad_no_value 2 CHECKS "--fail=-hb_k: needs a value" ARGS ${BENCH} -hb_k)
+hbsph_run_test(bad_misspelled_petsc 2 CHECKS "--fail=-snes_rtoll 1e-3: not used by this run \\(did you mean -snes_rtol\\?\\)" ARGS ${BENCH} -snes_rtoll 1e-3)
+
+# The memory estimate (one place: src/preflight.c) against the peak resident memory of the run, 1 rank,
+# 81 rows x 294 columns (24,990 particles, where the particles outweigh the fixed cost). Measured ratios
+# 1.09 (explicit) and 0.92 (implicit); the calibration's spread over sizes is 5-10%: bounds 0.8 and 1.25.
+foreach(scheme explicit implicit)
+  hbsph_run_test(memory_estimate_${scheme} 1 CHECKS --ratio memory_estimate_bytes/memory_peak_bytes=0.8:1.25
+    ARGS ${BENCH} -ny 81 -lx 1.8375 -viscous_scheme ${scheme} -max_steps 5)
+endforeach()
+
+# The error contract on 2 ranks (tests/runs/errors_driver.c): one line and exit code 64 on every rank for
+# a refusal, PETSc's full trace for an internal failure, no hang when one rank alone refuses.
+add_executable(errors_driver ${CMAKE_CURRENT_SOURCE_DIR}/runs/errors_driver.c)
+target_link_libraries(errors_driver PRIVATE hbsph_core)
+add_test(NAME errors_contract COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/errors_contract.py --driver $<TARGET_FILE:errors_driver>
+  --hbsph $<TARGET_FILE:hbsph> --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}" --source ${CMAKE_SOURCE_DIR} --out ${HBSPH_RUN_OUT}/errors_contract)
+set_tests_properties(errors_contract PROPERTIES LABELS run TIMEOUT 600 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
+
+# Options files that include others, from another directory, an installed tree and a user's copy.
+add_test(NAME options_files COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/options_files.py --hbsph $<TARGET_FILE:hbsph>
+  --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}" --source ${CMAKE_SOURCE_DIR} --cmake ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --out ${HBSPH_RUN_OUT}/options_files)
+set_tests_properties(options_files PROPERTIES LABELS run TIMEOUT 600 ENVIRONMENT "${HBSPH_RUN_ENV}")
+

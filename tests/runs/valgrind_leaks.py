@@ -25,10 +25,12 @@ def main():
     r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     out = r.stdout
     ours = re.compile(r"(Hbsph\w+|/src/[\w/]+\.c:)")  # a frame of ours below the allocation; main() alone is every stack
+    # hbsph calls MPI_Init and MPI_Finalize itself (HbsphStart, HbsphEnd): what Open MPI keeps from them is not ours
+    mpi_own = re.compile(r"(ompi_mpi_init|ompi_mpi_finalize|PMPI_Init|orte_init|orte_finalize)")
     blocks = re.split(r"\n==\d+== \n", out)
     bad = []
     for b in blocks:
-        if ("definitely lost" in b or "Invalid read" in b or "Invalid write" in b or "uninitialised" in b) and ours.search(b):
+        if ("definitely lost" in b or "Invalid read" in b or "Invalid write" in b or "uninitialised" in b) and ours.search(b) and not ("definitely lost" in b and mpi_own.search(b)):
             bad.append(b.strip())
     summary = [l for l in out.splitlines() if "definitely lost:" in l or "ERROR SUMMARY" in l]
     print("\n".join(summary))
