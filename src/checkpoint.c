@@ -2,19 +2,39 @@
 
    checkpoint_%08d.h5 (the step) holds, through PETSc's HDF5 viewer:
      /particles  N x record   every owned particle's migrating fields (HbsphParticlesPack), in rank order
+     /xref       N x dim      each one's position at the last neighbour-list build (the Verlet reference)
      /counts     ranks        particles per rank, so a restart on as many ranks reads back the same layout
      /owner      cells        the cell -> rank map, so ownership (and summation order) is unchanged
-     attributes on "/": time-stepping, steady-criterion and counter state, and what must match on restart.
+     attributes on /particles: "format" (CHECKPOINT_FORMAT), time-stepping, steady-criterion, counter and
+     decomposition state, and what must match on restart (scene, rheology, dim, dx, box, rho0, cells).
    Written as name.tmp and renamed when complete: a run killed mid-write leaves the earlier checkpoints
    intact and readable, and earlier checkpoints are never overwritten (one file per step).
-   A checkpoint forces a neighbour rebuild at the next step; a restart rebuilds from the same state, so on
-   the same number of ranks the restarted run continues bitwise. */
+
+   Bitwise restart: writing a checkpoint changes nothing in the run, and a restart on the same number of
+   ranks rebuilds the decomposition, halo and neighbour lists from the positions of the last build (/xref)
+   with the same cell map, so it holds the same particles in the same order, the same ghosts and the same
+   pair lists as the uninterrupted run at that step; then the positions of the step are put back. The
+   continued run is then the uninterrupted one, step for step (ctest restart_*). On another number of
+   ranks the particles are repartitioned from their positions, and only round-off differs.
+
+   A restart file is checked on rank 0 before PETSc reads it (HbsphCheckpointCheck): not readable, not
+   HDF5, not an hbsph checkpoint, another format version, or another scene, rheology, dimension, spacing,
+   box, density or cell grid is refused with a sentence that says which, on every rank. */
 #include <hbsph/hbsph.h>
 #include <petscviewerhdf5.h>
 #include <errno.h>
 #include <signal.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#define CHECKPOINT_FORMAT "hbsph checkpoint 2"
+
+/* Read by HbsphCheckpointRead, used by HbsphCheckpointPrimeSolver once the solver exists. */
+static struct {
+  PetscBool  have;
+  PetscReal *u, *rho, dt;
+} pending;
 
 static volatile sig_atomic_t pending_signal = 0;
 
@@ -80,13 +100,116 @@ static PetscErrorCode OpenViewer(HbsphSim sim, const char file[], PetscFileMode 
   PetscFunctionReturn(0);
 }
 
+/* What a restart must match, written as attributes of /particles and compared by HbsphCheckpointCheck. */
+typedef struct {
+  PetscReal ranks, dim, record, dx, rho0, ncells, lo[HBSPH_MAX_DIM], hi[HBSPH_MAX_DIM];
+} Layout;
+
+static void LayoutOf(HbsphSim sim, Layout *L)
+{
+  PetscInt rec;
+  (void)HbsphParticlesRecordSize(sim->P, &rec);
+  L->ranks  = (PetscReal)sim->size;
+  L->dim    = (PetscReal)sim->dim;
+  L->record = (PetscReal)rec;
+  L->dx     = sim->dx;
+  L->rho0   = sim->eos.rho0;
+  L->ncells = (PetscReal)sim->D->ncells;
+  for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) {
+    L->lo[k] = k < sim->dim ? sim->scene.lo[k] : 0.0;
+    L->hi[k] = k < sim->dim ? sim->scene.hi[k] : 0.0;
+  }
+}
+
+static const char *const layout_names[] = {"ranks", "dim", "record", "dx", "rho0", "cells", "lo0", "lo1", "lo2", "hi0", "hi1", "hi2"};
+
+static PetscReal *LayoutEntry(Layout *L, PetscInt k)
+{
+  PetscReal *v[] = {&L->ranks, &L->dim, &L->record, &L->dx, &L->rho0, &L->ncells, &L->lo[0], &L->lo[1], &L->lo[2], &L->hi[0], &L->hi[1], &L->hi[2]};
+  return v[k];
+}
+#define LAYOUT_ENTRIES 12
+
+/* A field of `bs` reals per owned particle as the dataset /name, in rank order. Collective. */
+static PetscErrorCode WriteOwned(HbsphSim sim, PetscViewer viewer, const char name[], PetscInt bs, PetscInt n, const PetscReal *a)
+{
+  Vec v;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecCreateMPIWithArray(sim->comm, bs, n * bs, PETSC_DECIDE, a, &v));
+  PetscCall(PetscObjectSetName((PetscObject)v, name));
+  PetscCall(VecView(v, viewer));
+  PetscCall(VecDestroy(&v));
+  PetscFunctionReturn(0);
+}
+
+/* The dataset /name of `bs` reals per owned particle, n of them here (the writer's layout). Collective. */
+static PetscErrorCode ReadOwned(HbsphSim sim, PetscViewer viewer, const char name[], PetscInt bs, PetscInt n, PetscReal *a)
+{
+  const PetscScalar *v;
+  Vec                x;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecCreate(sim->comm, &x));
+  PetscCall(VecSetBlockSize(x, bs));
+  PetscCall(VecSetSizes(x, n * bs, PETSC_DETERMINE));
+  PetscCall(VecSetFromOptions(x));
+  PetscCall(PetscObjectSetName((PetscObject)x, name));
+  PetscCall(VecLoad(x, viewer));
+  PetscCall(VecGetArrayRead(x, &v));
+  PetscCall(PetscArraycpy(a, v, n * bs));
+  PetscCall(VecRestoreArrayRead(x, &v));
+  PetscCall(VecDestroy(&x));
+  PetscFunctionReturn(0);
+}
+
+/* The cell -> rank map as /owner (written from rank 0, where the map is complete). Collective. The
+   decomposition's format lives here and in ReadOwnerMap only. */
+static PetscErrorCode WriteOwnerMap(HbsphSim sim, PetscViewer viewer)
+{
+  PetscReal      dummy = 0, *own = &dummy;
+  const PetscInt nc    = sim->rank == 0 ? sim->D->ncells : 0;
+
+  PetscFunctionBeginUser;
+  if (nc) {
+    PetscCall(PetscMalloc1(nc, &own));
+    for (PetscInt c = 0; c < nc; c++) own[c] = (PetscReal)sim->D->owner[c];
+  }
+  PetscCall(WriteOwned(sim, viewer, "owner", 1, nc, own));
+  if (nc) PetscCall(PetscFree(own));
+  PetscFunctionReturn(0);
+}
+
+/* The cell -> rank map of a checkpoint written on as many ranks. Collective. */
+static PetscErrorCode ReadOwnerMap(HbsphSim sim, PetscViewer viewer)
+{
+  const PetscScalar *a;
+  Vec                v;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecCreate(sim->comm, &v));
+  PetscCall(VecSetSizes(v, sim->rank == 0 ? sim->D->ncells : 0, PETSC_DETERMINE));
+  PetscCall(VecSetFromOptions(v));
+  PetscCall(PetscObjectSetName((PetscObject)v, "owner"));
+  PetscCall(VecLoad(v, viewer));
+  if (sim->rank == 0) {
+    PetscCall(VecGetArrayRead(v, &a));
+    for (PetscInt c = 0; c < sim->D->ncells; c++) sim->D->owner[c] = (PetscMPIInt)a[c];
+    PetscCall(VecRestoreArrayRead(v, &a));
+  }
+  PetscCall(VecDestroy(&v));
+  PetscCallMPI(MPI_Bcast(sim->D->owner, (PetscMPIInt)sim->D->ncells, MPI_INT, 0, sim->comm));
+  sim->D->partitioned = PETSC_TRUE;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode HbsphCheckpointWrite(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
   PetscInt        rec, ns;
-  PetscReal      *buf, counters[6], ownerbuf_dummy = 0, dims[4];
+  PetscReal      *buf, counters[6], decomp[3];
   RealState       st[32];
-  Vec             v;
+  Layout          L;
   PetscViewer     viewer;
   char            path[PETSC_MAX_PATH_LEN], tmp[PETSC_MAX_PATH_LEN];
   int             err = 0;
@@ -99,29 +222,26 @@ PetscErrorCode HbsphCheckpointWrite(HbsphSim sim)
   PetscCall(PetscMalloc1(P->n_owned * rec + 1, &buf));
   for (PetscInt i = 0; i < P->n_owned; i++) PetscCall(HbsphParticlesPack(P, i, &buf[i * rec]));
   PetscCall(OpenViewer(sim, tmp, FILE_MODE_WRITE, &viewer));
-  PetscCall(VecCreateMPIWithArray(sim->comm, rec, P->n_owned * rec, PETSC_DECIDE, buf, &v));
-  PetscCall(PetscObjectSetName((PetscObject)v, "particles"));
-  PetscCall(VecView(v, viewer));
-  PetscCall(VecDestroy(&v));
+  PetscCall(WriteOwned(sim, viewer, "particles", rec, P->n_owned, buf));
+  PetscCall(WriteOwned(sim, viewer, "xref", sim->dim, P->n_owned, P->xref));
   {
     PetscReal n = (PetscReal)P->n_owned;
-    PetscCall(VecCreateMPIWithArray(sim->comm, 1, 1, PETSC_DECIDE, &n, &v));
-    PetscCall(PetscObjectSetName((PetscObject)v, "counts"));
-    PetscCall(VecView(v, viewer));
-    PetscCall(VecDestroy(&v));
+    PetscCall(WriteOwned(sim, viewer, "counts", 1, 1, &n));
   }
+  PetscCall(WriteOwnerMap(sim, viewer));
   {
-    PetscReal *own = &ownerbuf_dummy;
-    const PetscInt nc = sim->rank == 0 ? sim->D->ncells : 0;
-    if (nc) {
-      PetscCall(PetscMalloc1(nc, &own));
-      for (PetscInt c = 0; c < nc; c++) own[c] = (PetscReal)sim->D->owner[c];
+    /* the state of the viscous solver's first Picard matrix of this layout (HbsphViscousSolverPrime) */
+    PetscBool        have = PETSC_FALSE;
+    const PetscReal *u = NULL, *rho = NULL;
+    PetscReal        dt = 0.0, flag;
+    if (sim->vs) PetscCall(HbsphViscousSolverGetFirst(sim->vs, &have, &u, &rho, &dt));
+    flag = have ? 1.0 : 0.0;
+    if (have) {
+      PetscCall(WriteOwned(sim, viewer, "solver_u", sim->dim, P->n_fluid, u));
+      PetscCall(WriteOwned(sim, viewer, "solver_rho", 1, P->n_owned, rho));
     }
-    PetscCall(VecCreateMPIWithArray(sim->comm, 1, nc, PETSC_DECIDE, own, &v));
-    PetscCall(PetscObjectSetName((PetscObject)v, "owner"));
-    PetscCall(VecView(v, viewer));
-    PetscCall(VecDestroy(&v));
-    if (nc) PetscCall(PetscFree(own));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "solver_first", PETSC_REAL, &flag));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "solver_dt", PETSC_REAL, &dt));
   }
   counters[0] = (PetscReal)sim->step;
   counters[1] = (PetscReal)sim->steady_hits;
@@ -131,14 +251,16 @@ PetscErrorCode HbsphCheckpointWrite(HbsphSim sim)
   counters[5] = (PetscReal)sim->solves;
   ns          = StateTable(sim, st, counters);
   for (PetscInt k = 0; k < ns; k++) PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", st[k].name, PETSC_REAL, st[k].value));
-  dims[0] = (PetscReal)sim->size;
-  dims[1] = (PetscReal)sim->dim;
-  dims[2] = (PetscReal)rec;
-  dims[3] = sim->dx;
-  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "ranks", PETSC_REAL, &dims[0]));
-  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "dim", PETSC_REAL, &dims[1]));
-  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "record", PETSC_REAL, &dims[2]));
-  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "dx", PETSC_REAL, &dims[3]));
+  /* the decomposition's state: the repartition rule compares against the imbalance of the last partition */
+  decomp[0] = sim->D->partition_imbalance;
+  decomp[1] = (PetscReal)sim->D->n_rebuilds;
+  decomp[2] = (PetscReal)sim->D->n_partitions;
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "partition_imbalance", PETSC_REAL, &decomp[0]));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "rebuilds", PETSC_REAL, &decomp[1]));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "repartitions", PETSC_REAL, &decomp[2]));
+  LayoutOf(sim, &L);
+  for (PetscInt k = 0; k < LAYOUT_ENTRIES; k++) PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", layout_names[k], PETSC_REAL, LayoutEntry(&L, k)));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "format", PETSC_STRING, CHECKPOINT_FORMAT));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "scene", PETSC_STRING, sim->scene.name));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "rheology", PETSC_STRING, sim->rheology_name));
   PetscCall(PetscViewerDestroy(&viewer));
@@ -148,52 +270,156 @@ PetscErrorCode HbsphCheckpointWrite(HbsphSim sim)
   PetscCallMPI(MPI_Bcast(&err, 1, MPI_INT, 0, sim->comm));
   PetscCheck(!err, sim->comm, PETSC_ERR_FILE_WRITE, "Cannot rename %s to %s: %s", tmp, path, strerror(err));
   PetscCall(PetscStrncpy(sim->last_checkpoint, path, sizeof(sim->last_checkpoint)));
-  sim->force_rebuild   = PETSC_TRUE;
   sim->checkpoint_step = sim->step;
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_OUTPUT, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
 
-/* Replace the (empty) particle store and the state by a checkpoint's. Collective. */
+/* Rank 0, HDF5 directly (its own error printing off): a real or string attribute of /particles. */
+static PetscBool AttrReal(hid_t f, const char name[], PetscReal *v)
+{
+  double    x = 0;
+  PetscBool ok;
+  hid_t     a = H5Aopen_by_name(f, "/particles", name, H5P_DEFAULT, H5P_DEFAULT);
+  if (a < 0) return PETSC_FALSE;
+  ok = (PetscBool)(H5Aread(a, H5T_NATIVE_DOUBLE, &x) >= 0);
+  H5Aclose(a);
+  *v = (PetscReal)x;
+  return ok;
+}
+
+static PetscBool AttrString(hid_t f, const char name[], char *s, size_t len)
+{
+  PetscBool ok = PETSC_FALSE;
+  hid_t     a  = H5Aopen_by_name(f, "/particles", name, H5P_DEFAULT, H5P_DEFAULT), t, m;
+  s[0]         = 0;
+  if (a < 0) return PETSC_FALSE;
+  t = H5Aget_type(a);
+  if (t >= 0 && H5Tget_class(t) == H5T_STRING && !H5Tis_variable_str(t) && H5Tget_size(t) < len) {
+    m = H5Tcopy(H5T_C_S1);
+    H5Tset_size(m, H5Tget_size(t));
+    ok = (PetscBool)(H5Aread(a, m, s) >= 0);
+    s[H5Tget_size(t)] = 0;
+    H5Tclose(m);
+  }
+  if (t >= 0) H5Tclose(t);
+  H5Aclose(a);
+  return ok;
+}
+
+static PetscBool HasDataset(hid_t f, const char name[])
+{
+  return (PetscBool)(H5Lexists(f, name, H5P_DEFAULT) > 0);
+}
+
+/* Rank 0: why file cannot restart this run (why[0] = 0 if it can). */
+static PetscErrorCode CheckOnRank0(HbsphSim sim, const char file[], char why[], size_t len)
+{
+  struct stat st;
+  H5E_auto2_t func;
+  void       *data;
+  hid_t       f;
+  htri_t      is;
+  char        format[64], scene[128], rheology[128];
+  Layout      mine, theirs;
+
+  PetscFunctionBeginUser;
+  why[0] = 0;
+  if (stat(file, &st)) {
+    PetscCall(PetscSNPrintf(why, len, "cannot be read (%s)", strerror(errno)));
+    PetscFunctionReturn(0);
+  }
+  if (S_ISDIR(st.st_mode)) {
+    PetscCall(PetscSNPrintf(why, len, "is a directory, not a checkpoint file (checkpoint_<step>.h5)"));
+    PetscFunctionReturn(0);
+  }
+  if (access(file, R_OK)) {
+    PetscCall(PetscSNPrintf(why, len, "cannot be read (%s)", strerror(errno)));
+    PetscFunctionReturn(0);
+  }
+  H5Eget_auto2(H5E_DEFAULT, &func, &data);
+  H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+  is = H5Fis_hdf5(file);
+  if (is <= 0) PetscCall(PetscSNPrintf(why, len, "is not an hbsph checkpoint: not an HDF5 file"));
+  else if ((f = H5Fopen(file, H5F_ACC_RDONLY, H5P_DEFAULT)) < 0) PetscCall(PetscSNPrintf(why, len, "is not an hbsph checkpoint: HDF5 cannot open it"));
+  else {
+    LayoutOf(sim, &mine);
+    if (!HasDataset(f, "/particles") || !AttrString(f, "format", format, sizeof(format))) {
+      /* a snapshot (snap_*.h5) or an older checkpoint has no format attribute */
+      if (HasDataset(f, "/position")) PetscCall(PetscSNPrintf(why, len, "is an hbsph snapshot, not a checkpoint: restart from a checkpoint_<step>.h5 (-checkpoint_interval)"));
+      else if (HasDataset(f, "/particles")) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of an older hbsph (no format attribute; this hbsph reads \"%s\")", CHECKPOINT_FORMAT));
+      else PetscCall(PetscSNPrintf(why, len, "is not an hbsph checkpoint: an HDF5 file without /particles"));
+    } else if (strcmp(format, CHECKPOINT_FORMAT)) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of format \"%s\": this hbsph reads \"%s\"", format, CHECKPOINT_FORMAT));
+    else if (!HasDataset(f, "/xref") || !HasDataset(f, "/counts") || !HasDataset(f, "/owner")) PetscCall(PetscSNPrintf(why, len, "is an incomplete checkpoint (/xref, /counts or /owner missing)"));
+    else {
+      PetscBool ok = PETSC_TRUE;
+      for (PetscInt k = 0; k < LAYOUT_ENTRIES; k++) ok = (PetscBool)(ok && AttrReal(f, layout_names[k], LayoutEntry(&theirs, k)));
+      ok = (PetscBool)(ok && AttrString(f, "scene", scene, sizeof(scene)) && AttrString(f, "rheology", rheology, sizeof(rheology)));
+      if (!ok) PetscCall(PetscSNPrintf(why, len, "is a damaged checkpoint (attributes of /particles missing)"));
+      else if (strcmp(scene, sim->scene.name)) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of scene %s: this run is scene %s (-scene)", scene, sim->scene.name));
+      else if ((PetscInt)theirs.dim != sim->dim) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of a %dD run: this run is %" PetscInt_FMT "D (-dim)", (int)theirs.dim, sim->dim));
+      else if (theirs.record != mine.record) PetscCall(PetscSNPrintf(why, len, "holds %d reals per particle: this hbsph keeps %d (a checkpoint of another hbsph)", (int)theirs.record, (int)mine.record));
+      else if (strcmp(rheology, sim->rheology_name)) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of a %s run: this run is %s (-rheology)", rheology, sim->rheology_name));
+      else if (PetscAbsReal(theirs.dx - mine.dx) > 1e-12 * mine.dx) PetscCall(PetscSNPrintf(why, len, "was written with dx = %g: this run has dx = %g (give the same resolution options, e.g. -ny)", (double)theirs.dx, (double)mine.dx));
+      else if (PetscAbsReal(theirs.rho0 - mine.rho0) > 1e-12 * mine.rho0) PetscCall(PetscSNPrintf(why, len, "was written with -rho0 %g: this run has %g (the particles' masses are rho0 dx^d)", (double)theirs.rho0, (double)mine.rho0));
+      else {
+        for (PetscInt k = 0; k < sim->dim && !why[0]; k++)
+          if (PetscAbsReal(theirs.lo[k] - mine.lo[k]) > 1e-9 * mine.dx || PetscAbsReal(theirs.hi[k] - mine.hi[k]) > 1e-9 * mine.dx)
+            PetscCall(PetscSNPrintf(why, len, "was written for the box [%g, %g] along axis %" PetscInt_FMT ": this run's is [%g, %g] (give the same scene options, e.g. -lx, -height, -wall_layers)", (double)theirs.lo[k], (double)theirs.hi[k], k, (double)mine.lo[k], (double)mine.hi[k]));
+        if (!why[0] && (PetscMPIInt)theirs.ranks == sim->size && theirs.ncells != mine.ncells)
+          PetscCall(PetscSNPrintf(why, len, "was written with %d cells of the interaction reach: this run has %d (give the same -skin)", (int)theirs.ncells, (int)mine.ncells));
+      }
+    }
+    H5Fclose(f);
+  }
+  H5Eset_auto2(H5E_DEFAULT, func, data);
+  PetscFunctionReturn(0);
+}
+
+/* Refuse a file that cannot restart this run, on every rank, with the reason found on rank 0. */
+static PetscErrorCode HbsphCheckpointCheck(HbsphSim sim, const char file[])
+{
+  char why[1024] = "";
+
+  PetscFunctionBeginUser;
+  PetscCheck(file[0], sim->comm, PETSC_ERR_USER_INPUT, "-restart: needs a checkpoint file (checkpoint_<step>.h5 of an earlier run)");
+  if (sim->rank == 0) PetscCall(CheckOnRank0(sim, file, why, sizeof(why)));
+  PetscCallMPI(MPI_Bcast(why, (PetscMPIInt)sizeof(why), MPI_CHAR, 0, sim->comm));
+  PetscCheck(!why[0], sim->comm, PETSC_ERR_USER_INPUT, "-restart %s: %s", file, why);
+  PetscFunctionReturn(0);
+}
+
+/* Replace the (empty) particle store and the state by a checkpoint's, and build the decomposition, halo
+   and neighbour lists as the writing run had them (see the top of this file). Collective. */
 PetscErrorCode HbsphCheckpointRead(HbsphSim sim, const char file[])
 {
   HbsphParticles *P = sim->P;
-  PetscInt        rec, ns, nloc;
-  PetscReal       counters[6] = {0}, ranks, dim, record, dx;
-  char           *scene = NULL, *rheology = NULL;
+  const PetscInt  d = sim->dim;
+  PetscInt        rec, ns, nloc, n = 0;
+  PetscReal       counters[6] = {0}, ranks, decomp[3] = {0, 0, 0}, *xnow = NULL, *gidnow = NULL;
   RealState       st[32];
   Vec             v;
   PetscViewer     viewer;
-  PetscBool       exists;
+  PetscBool       same;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscTestFile(file, 'r', &exists));
-  PetscCheck(exists, sim->comm, PETSC_ERR_USER_INPUT, "-restart %s cannot be read", file);
+  PetscCall(HbsphCheckpointCheck(sim, file));
   PetscCall(OpenViewer(sim, file, FILE_MODE_READ, &viewer));
   PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "ranks", PETSC_REAL, NULL, &ranks));
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "dim", PETSC_REAL, NULL, &dim));
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "record", PETSC_REAL, NULL, &record));
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "dx", PETSC_REAL, NULL, &dx));
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "scene", PETSC_STRING, NULL, &scene));
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "rheology", PETSC_STRING, NULL, &rheology));
   PetscCall(HbsphParticlesRecordSize(P, &rec));
-  PetscCheck((PetscInt)dim == sim->dim && (PetscInt)record == rec, sim->comm, PETSC_ERR_USER_INPUT, "-restart %s holds a %dD run: this run is %" PetscInt_FMT "D", file, (int)dim, sim->dim);
-  PetscCheck(PetscAbsReal(dx - sim->dx) <= 1e-12 * sim->dx, sim->comm, PETSC_ERR_USER_INPUT, "-restart %s was written with dx = %g, this run has dx = %g: give the same scene options", file, (double)dx, (double)sim->dx);
-  PetscCheck(!strcmp(scene, sim->scene.name) && !strcmp(rheology, sim->rheology_name), sim->comm, PETSC_ERR_USER_INPUT, "-restart %s is a %s run with %s rheology, this run is %s with %s", file, scene, rheology, sim->scene.name, sim->rheology_name);
-  PetscCall(PetscFree(scene));
-  PetscCall(PetscFree(rheology));
+  same = (PetscBool)((PetscMPIInt)ranks == sim->size);
 
   /* Same number of ranks: the same particles on the same ranks, in the same order; else an even split
      that migration then sorts out. */
-  if ((PetscMPIInt)ranks == sim->size) {
-    PetscReal n;
+  if (same) {
+    PetscReal cnt;
     PetscCall(VecCreate(sim->comm, &v));
     PetscCall(VecSetSizes(v, 1, PETSC_DETERMINE));
     PetscCall(VecSetFromOptions(v));
     PetscCall(PetscObjectSetName((PetscObject)v, "counts"));
     PetscCall(VecLoad(v, viewer));
-    PetscCall(VecGetValues(v, 1, &sim->rank, &n));
-    nloc = (PetscInt)n;
+    PetscCall(VecGetValues(v, 1, &sim->rank, &cnt));
+    nloc = (PetscInt)cnt;
     PetscCall(VecDestroy(&v));
   } else nloc = PETSC_DECIDE;
   PetscCall(VecCreate(sim->comm, &v));
@@ -204,31 +430,42 @@ PetscErrorCode HbsphCheckpointRead(HbsphSim sim, const char file[])
   PetscCall(VecLoad(v, viewer));
   {
     const PetscScalar *a;
-    PetscInt           n;
-    PetscCall(VecGetLocalSize(v, &n));
+    PetscInt           m;
+    PetscCall(VecGetLocalSize(v, &m));
+    n          = m / rec;
     P->n_owned = P->n_ghost = 0;
-    PetscCall(HbsphParticlesReserve(P, n / rec + 1));
+    PetscCall(HbsphParticlesReserve(P, n + 1));
     PetscCall(VecGetArrayRead(v, &a));
-    for (PetscInt i = 0; i < n / rec; i++) PetscCall(HbsphParticlesUnpack(P, i, &a[i * rec]));
+    for (PetscInt i = 0; i < n; i++) PetscCall(HbsphParticlesUnpack(P, i, &a[i * rec]));
     PetscCall(VecRestoreArrayRead(v, &a));
-    P->n_owned = n / rec;
+    P->n_owned = n;
   }
   PetscCall(VecDestroy(&v));
-  if ((PetscMPIInt)ranks == sim->size) {
-    const PetscScalar *a;
-    PetscCall(VecCreate(sim->comm, &v));
-    PetscCall(VecSetSizes(v, sim->rank == 0 ? sim->D->ncells : 0, PETSC_DETERMINE));
-    PetscCall(VecSetFromOptions(v));
-    PetscCall(PetscObjectSetName((PetscObject)v, "owner"));
-    PetscCall(VecLoad(v, viewer));
-    if (sim->rank == 0) {
-      PetscCall(VecGetArrayRead(v, &a));
-      for (PetscInt c = 0; c < sim->D->ncells; c++) sim->D->owner[c] = (PetscMPIInt)a[c];
-      PetscCall(VecRestoreArrayRead(v, &a));
+  if (same) {
+    /* build from the positions of the last build: x <- xref, the step's positions kept by identity */
+    PetscCall(PetscMalloc2(n * d + 1, &xnow, n + 1, &gidnow));
+    PetscCall(PetscArraycpy(xnow, P->x, n * d));
+    PetscCall(PetscArraycpy(gidnow, P->gid, n));
+    PetscCall(ReadOwned(sim, viewer, "xref", d, n, P->x));
+    PetscCall(ReadOwnerMap(sim, viewer));
+    PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "partition_imbalance", PETSC_REAL, NULL, &decomp[0]));
+    PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "rebuilds", PETSC_REAL, NULL, &decomp[1]));
+    PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "repartitions", PETSC_REAL, NULL, &decomp[2]));
+    sim->D->partition_imbalance = decomp[0];
+    {
+      PetscReal flag = 0.0;
+      PetscInt  nf   = 0;
+      PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "solver_first", PETSC_REAL, NULL, &flag));
+      PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", "solver_dt", PETSC_REAL, NULL, &pending.dt));
+      for (PetscInt i = 0; i < n; i++) nf += HbsphIsFluid(P, i) ? 1 : 0;
+      PetscCall(PetscFree2(pending.u, pending.rho));
+      pending.have = (PetscBool)(flag != 0.0);
+      if (pending.have) {
+        PetscCall(PetscMalloc2(nf * d + 1, &pending.u, n + 1, &pending.rho));
+        PetscCall(ReadOwned(sim, viewer, "solver_u", d, nf, pending.u));
+        PetscCall(ReadOwned(sim, viewer, "solver_rho", 1, n, pending.rho));
+      }
     }
-    PetscCall(VecDestroy(&v));
-    PetscCallMPI(MPI_Bcast(sim->D->owner, (PetscMPIInt)sim->D->ncells, MPI_INT, 0, sim->comm));
-    sim->D->partitioned = PETSC_TRUE;
   }
   ns = StateTable(sim, st, counters);
   for (PetscInt k = 0; k < ns; k++) PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/particles", st[k].name, PETSC_REAL, NULL, st[k].value));
@@ -239,7 +476,51 @@ PetscErrorCode HbsphCheckpointRead(HbsphSim sim, const char file[])
   sim->ksp_its           = (PetscInt64)counters[4];
   sim->solves            = (PetscInt64)counters[5];
   sim->checkpoint_step   = sim->step;
+  sim->averaging         = (PetscBool)(sim->t_steady >= 0.0 && sim->steady_average > 0.0); /* as CheckSteady set it */
   PetscCall(PetscViewerDestroy(&viewer));
   P->n_fluid = 0; /* the rebuild that follows sorts fluid first and counts */
+
+  PetscCall(HbsphDomainRebuild(sim->D, P));
+  PetscCall(HbsphNeighboursBuild(sim->N, P));
+  if (same) {
+    /* the step's positions back, matched by identity (the rebuild keeps a sorted layout in place, so this
+       is the identity permutation unless the layout was not the writer's) */
+    PetscInt *perm;
+    PetscCheck(P->n_owned == n, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Restart rebuild moved particles between ranks (%" PetscInt_FMT " owned, %" PetscInt_FMT " read)", P->n_owned, n);
+    PetscCall(PetscMalloc1(n + 1, &perm));
+    for (PetscInt i = 0; i < n; i++) perm[i] = i;
+    PetscCall(PetscSortRealWithPermutation(n, gidnow, perm));
+    for (PetscInt i = 0; i < n; i++) {
+      PetscInt lo = 0, hi = n - 1, hit = -1;
+      while (lo <= hi) {
+        const PetscInt mid = (lo + hi) / 2;
+        const PetscReal g  = gidnow[perm[mid]];
+        if (g == P->gid[i]) {
+          hit = perm[mid];
+          break;
+        }
+        if (g < P->gid[i]) lo = mid + 1;
+        else hi = mid - 1;
+      }
+      PetscCheck(hit >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Restart: particle %g not found after the rebuild", (double)P->gid[i]);
+      for (PetscInt k = 0; k < d; k++) P->x[i * d + k] = xnow[hit * d + k];
+    }
+    PetscCall(PetscFree(perm));
+    PetscCall(PetscFree2(xnow, gidnow));
+    PetscCall(HbsphHaloUpdatePositions(sim->D, P));
+    sim->D->n_rebuilds   = (PetscInt)decomp[1];
+    sim->D->n_partitions = (PetscInt)decomp[2];
+  }
+  PetscFunctionReturn(0);
+}
+
+/* After a restart on as many ranks, once the viscous solver exists: its preconditioner set up from the
+   state the writing run set it up from for this layout (see HbsphViscousSolverPrime). Collective. */
+PetscErrorCode HbsphCheckpointPrimeSolver(HbsphSim sim)
+{
+  PetscFunctionBeginUser;
+  if (pending.have && sim->vs) PetscCall(HbsphViscousSolverPrime(sim->vs, pending.u, pending.rho, pending.dt));
+  PetscCall(PetscFree2(pending.u, pending.rho));
+  pending.have = PETSC_FALSE;
   PetscFunctionReturn(0);
 }

@@ -18,6 +18,7 @@ static PetscErrorCode RunSim(HbsphSim sim, int *code)
   PetscCall(HbsphPreflight(sim));
   PetscCall(HbsphSimSetUp(sim));
   PetscCall(HbsphPreflightSolver(sim));
+  PetscCall(HbsphCheckpointPrimeSolver(sim)); /* after the trial: the solver the run will use */
   PetscCall(HbsphSimCheckOptionsUsed(sim));
   if (!help_only) PetscCall(HbsphOutputPrepare(sim));
   PetscCall(HbsphErrorsEndInput());

@@ -200,9 +200,15 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
   PetscCall(HbsphNeighboursCreate(sim->kernel.support + sim->skin, &sim->N));
   sim->dt_scale        = 1.0;
   sim->checkpoint_step = -1;
-  if (sim->restarted) PetscCall(HbsphCheckpointRead(sim, sim->restart_file));
-  else PetscCall(sim->scene.create_particles(sim));
-  PetscCall(HbsphSimRebuild(sim));
+  if (sim->restarted) {
+    PetscCall(HbsphCheckpointRead(sim, sim->restart_file)); /* also the decomposition and lists, as they were */
+    PetscCall(HbsphNeighboursUpdateKernel(sim->N, sim->P, &sim->kernel));
+    PetscCall(HbsphUpdateWallGeometry(sim));
+    sim->lists_changed = PETSC_TRUE;
+  } else {
+    PetscCall(sim->scene.create_particles(sim));
+    PetscCall(HbsphSimRebuild(sim));
+  }
   PetscCall(HbsphParticlesGlobalCounts(sim->P, sim->comm, &sim->n_fluid_global, &sim->n_total_global));
   if (sim->scheme == HBSPH_VISCOUS_IMPLICIT && sim->terms.viscosity) PetscCall(HbsphViscousSolverCreate(sim, &sim->vs));
   PetscCall(PetscLogStagePop());

@@ -17,6 +17,11 @@ struct _n_HbsphViscousSolver {
   Mat              A;
   PetscInt         rstart;    /* first global block row owned here */
   PetscBool        predictor; /* extrapolated initial guess */
+  /* The state at the first Picard matrix of this layout: GAMG keeps the prolongator it builds from that
+     matrix for the rest of the layout (-pc_gamg_reuse_interpolation), so a restart sets its preconditioner
+     up from the same state (HbsphViscousSolverPrime) to continue bitwise. */
+  PetscBool        have_first;
+  PetscReal       *u_first, *rho_first, dt_first; /* owned fluid velocities, owned densities, the step */
 };
 
 static PetscErrorCode LoadVelocity(HbsphViscousSolver vs, Vec U)
@@ -111,11 +116,32 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
   PetscFunctionReturn(0);
 }
 
+/* Keep the state of the first Picard matrix of this layout (see have_first). */
+static PetscErrorCode RecordFirst(HbsphViscousSolver vs, Vec U)
+{
+  HbsphSim           sim = vs->sim;
+  const PetscScalar *u;
+  PetscInt           n;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree2(vs->u_first, vs->rho_first));
+  PetscCall(VecGetLocalSize(U, &n));
+  PetscCall(PetscMalloc2(n + 1, &vs->u_first, sim->P->n_owned + 1, &vs->rho_first));
+  PetscCall(VecGetArrayRead(U, &u));
+  PetscCall(PetscArraycpy(vs->u_first, u, n));
+  PetscCall(VecRestoreArrayRead(U, &u));
+  PetscCall(PetscArraycpy(vs->rho_first, sim->P->rho, sim->P->n_owned));
+  vs->dt_first   = sim->dt;
+  vs->have_first = PETSC_TRUE;
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode FormJacobian(SNES snes, Vec U, Mat J, Mat Pmat, void *ctx)
 {
   HbsphViscousSolver vs = (HbsphViscousSolver)ctx;
 
   PetscFunctionBeginUser;
+  if (!vs->have_first) PetscCall(RecordFirst(vs, U));
   PetscCall(LoadVelocity(vs, U));
   PetscCall(AssemblePicard(vs, Pmat));
   if (J != Pmat) {
@@ -228,6 +254,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
   }
   PetscCall(SNESSetFromOptions(vs->snes));
   sim->lists_changed = PETSC_FALSE;
+  vs->have_first     = PETSC_FALSE;
   PetscFunctionReturn(0);
 }
 
@@ -252,6 +279,7 @@ PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs)
   PetscCall(MatDestroy(&(*vs)->A));
   PetscCall(VecDestroy(&(*vs)->U));
   PetscCall(VecDestroy(&(*vs)->B));
+  PetscCall(PetscFree2((*vs)->u_first, (*vs)->rho_first));
   PetscCall(PetscFree(*vs));
   PetscFunctionReturn(0);
 }
@@ -328,5 +356,82 @@ PetscErrorCode HbsphViscousSolverGetSNESType(HbsphViscousSolver vs, SNESType *ty
 {
   PetscFunctionBeginUser;
   PetscCall(SNESGetType(vs->snes, type));
+  PetscFunctionReturn(0);
+}
+
+/* The state of the first Picard matrix of the current layout (for a checkpoint): *have is false if no
+   Jacobian has been formed in it (or the preset forms none). u: owned fluid velocities (n_fluid * dim),
+   rho: owned densities (n_owned). */
+PetscErrorCode HbsphViscousSolverGetFirst(HbsphViscousSolver vs, PetscBool *have, const PetscReal **u, const PetscReal **rho, PetscReal *dt)
+{
+  PetscFunctionBeginUser;
+  *have = vs->have_first;
+  *u    = vs->u_first;
+  *rho  = vs->rho_first;
+  *dt   = vs->dt_first;
+  PetscFunctionReturn(0);
+}
+
+/* Set the preconditioner up as the uninterrupted run did for this layout: the Picard matrix at the state of
+   its first Jacobian (velocities u, densities rho, step dt, from a checkpoint; positions: those of the
+   layout's neighbour-list build, P->xref, which did not move before that solve), then KSPSetUp, exactly
+   as the first solve of the layout did; the particles' fields are put back. Collective. */
+PetscErrorCode HbsphViscousSolverPrime(HbsphViscousSolver vs, const PetscReal *u, const PetscReal *rho, PetscReal dt)
+{
+  HbsphSim        sim = vs->sim;
+  HbsphParticles *P   = sim->P;
+  const PetscInt  d = P->dim, n = P->n_owned + P->n_ghost;
+  PetscReal      *su, *srho, *svol, *smu, *sgd, *sx, sdt = sim->dt;
+  PetscScalar    *a;
+  Vec             U;
+  Mat             J, Pm;
+  KSP             ksp;
+
+  PetscFunctionBeginUser;
+  if (sim->lists_changed || !vs->snes) PetscCall(SetUpLayout(vs));
+  PetscCall(PetscMalloc5(n * d + 1, &su, n + 1, &srho, n + 1, &svol, n + 1, &smu, n + 1, &sgd));
+  PetscCall(PetscArraycpy(su, P->u, n * d));
+  PetscCall(PetscArraycpy(srho, P->rho, n));
+  PetscCall(PetscArraycpy(svol, P->vol, n));
+  PetscCall(PetscArraycpy(smu, P->mu, n));
+  PetscCall(PetscArraycpy(sgd, P->gd, n));
+  PetscCall(PetscMalloc1(P->n_owned * d + 1, &sx));
+  PetscCall(PetscArraycpy(sx, P->x, P->n_owned * d));
+
+  PetscCall(PetscArraycpy(P->x, P->xref, P->n_owned * d));
+  PetscCall(HbsphHaloUpdatePositions(sim->D, P));
+  PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
+  PetscCall(HbsphUpdateWallGeometry(sim));
+  PetscCall(PetscArraycpy(P->rho, rho, P->n_owned));
+  PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  sim->dt = dt;
+  PetscCall(VecDuplicate(vs->U, &U));
+  PetscCall(VecGetArray(U, &a));
+  PetscCall(PetscArraycpy(a, u, P->n_fluid * d));
+  PetscCall(VecRestoreArray(U, &a));
+  PetscCall(RecordFirst(vs, U));
+  PetscCall(LoadVelocity(vs, U));
+  PetscCall(AssemblePicard(vs, vs->A));
+  PetscCall(VecDestroy(&U));
+  PetscCall(SNESSetSolution(vs->snes, vs->U)); /* SNESSolve sets the same vector */
+  PetscCall(SNESSetUp(vs->snes));
+  PetscCall(SNESGetJacobian(vs->snes, &J, &Pm, NULL, NULL));
+  PetscCall(SNESGetKSP(vs->snes, &ksp));
+  PetscCall(KSPSetOperators(ksp, J, Pm));
+  PetscCall(KSPSetUp(ksp));
+
+  PetscCall(PetscArraycpy(P->u, su, n * d));
+  PetscCall(PetscArraycpy(P->rho, srho, n));
+  PetscCall(PetscArraycpy(P->vol, svol, n));
+  PetscCall(PetscArraycpy(P->mu, smu, n));
+  PetscCall(PetscArraycpy(P->gd, sgd, n));
+  PetscCall(PetscFree5(su, srho, svol, smu, sgd));
+  PetscCall(PetscArraycpy(P->x, sx, P->n_owned * d));
+  PetscCall(PetscFree(sx));
+  PetscCall(HbsphHaloUpdatePositions(sim->D, P));
+  PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
+  PetscCall(HbsphUpdateWallGeometry(sim));
+  sim->dt = sdt;
   PetscFunctionReturn(0);
 }

@@ -169,6 +169,8 @@ PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs);
 PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converged);
 PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs);
 PetscErrorCode HbsphViscousSolverGetObjects(HbsphViscousSolver vs, SNES *snes, Vec *U, Vec *B, Mat *A);
+PetscErrorCode HbsphViscousSolverGetFirst(HbsphViscousSolver vs, PetscBool *have, const PetscReal **u, const PetscReal **rho, PetscReal *dt);
+PetscErrorCode HbsphViscousSolverPrime(HbsphViscousSolver vs, const PetscReal *u, const PetscReal *rho, PetscReal dt);
 /* timeloop.c */
 PetscErrorCode HbsphSimRun(HbsphSim sim);
 PetscErrorCode HbsphSimComputeDt(HbsphSim sim);
@@ -180,6 +182,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim);
 /* checkpoint.c */
 PetscErrorCode HbsphCheckpointWrite(HbsphSim sim);
 PetscErrorCode HbsphCheckpointRead(HbsphSim sim, const char file[]);
+PetscErrorCode HbsphCheckpointPrimeSolver(HbsphSim sim);
 PetscErrorCode HbsphSignalsInstall(void);
 int            HbsphSignalPending(void);
 /* output.c */

@@ -41,6 +41,8 @@ def main():
     refusal("petsc_option", a.driver, ["-mode", "petsc_option", "-test_real", "abc"], r"hbsph: error: -test_real abc: not a number")
     bench = ["-options_file", os.path.join(a.source, "inputs", "poiseuille.opts"), "-output_dir", os.path.join(a.out, "never")]
     refusal("hbsph_nan", a.hbsph, bench + ["-hb_k", "nan"], r"hbsph: error: -hb_k nan: allowed > 0")
+    refusal("hbsph_not_checkpoint", a.hbsph, bench + ["-restart", os.path.join(a.source, "inputs", "poiseuille.opts")],
+            r"hbsph: error: -restart .*poiseuille\.opts: is not an hbsph checkpoint: not an HDF5 file")
     if os.path.exists(os.path.join(a.out, "never")):
         failures.append("a refused run created its -output_dir")
 

@@ -112,21 +112,61 @@ hbsph_run_test(run_diverges_mach 2 CHECKS "--diverge=diverged.*largest speed .* 
   ARGS ${BENCH} -ny 11 -mach_max 0.03)
 hbsph_run_test(bad_mach_max 2 CHECKS "--fail=-mach_max 0: allowed > 0" ARGS ${BENCH} -mach_max 0)
 
-# Restart: 2N steps equal N steps, checkpoint, restart, N steps, bitwise on the same ranks.
-hbsph_run_test(restart_straight 2 ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 FIXTURES_SETUP restart_a)
-hbsph_run_test(restart_first_half 2 ARGS ${BENCH} -ny 11 -max_steps 30 -checkpoint_interval 30 FIXTURES_SETUP restart_b)
-hbsph_run_test(restart_second_half 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/restart_straight 0
-  --same-key ${HBSPH_RUN_OUT}/restart_straight snes_iterations --same-key ${HBSPH_RUN_OUT}/restart_straight ksp_iterations
-  ARGS ${BENCH} -ny 11 -max_steps 60 -checkpoint_interval 30 -restart ${HBSPH_RUN_OUT}/restart_first_half/checkpoint_00000030.h5
-  FIXTURES_REQUIRED "restart_a;restart_b")
-# ... and on another number of ranks (the checkpoint is read by global id, then partitioned anew): a
-# 2-rank checkpoint restarted on 1 rank against 60 steps straight on 1 rank, with the tight solves of
-# run_ranks2_ny11, so that only the summation order differs and its bound applies.
-hbsph_run_test(restart_tight_straight 1 ARGS ${BENCH} -ny 11 -max_steps 60 ${TIGHT} FIXTURES_SETUP restart_c)
-hbsph_run_test(restart_tight_first_half 2 ARGS ${BENCH} -ny 11 -max_steps 30 -checkpoint_interval 30 ${TIGHT} FIXTURES_SETUP restart_d)
-hbsph_run_test(restart_other_ranks 1 CHECKS --same-profile ${HBSPH_RUN_OUT}/restart_tight_straight 1e-9
-  ARGS ${BENCH} -ny 11 -max_steps 60 ${TIGHT} -restart ${HBSPH_RUN_OUT}/restart_tight_first_half/checkpoint_00000030.h5
-  FIXTURES_REQUIRED "restart_c;restart_d")
+# Restart (tests/runs/restart_check.py): N steps with no checkpoint at all against K steps, a checkpoint,
+# and a restart to step N. On the same ranks bitwise: profile.csv byte for byte, the same iteration counts,
+# rebuilds and repartitions; at several checkpoint steps (just after the start, mid-way between rebuilds,
+# late), resolutions (11, 21, 41 rows, 3D), solvers (Newton, Picard, explicit), operators (Morris walls,
+# harmonic mean), 1 and 2 ranks, and a chain of restarts; a run writing checkpoints equals one that does not.
+set(HBSPH_RESTART ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/restart_check.py --hbsph $<TARGET_FILE:hbsph> --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}")
+function(hbsph_restart_test name)
+  cmake_parse_arguments(T "" "" "CHECK;ARGS" ${ARGN})
+  add_test(NAME ${name} COMMAND ${HBSPH_RESTART} --out ${HBSPH_RUN_OUT}/${name} ${T_CHECK} -- ${BENCH} ${T_ARGS})
+  set_tests_properties(${name} PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
+endfunction()
+hbsph_restart_test(restart_ny11_step7 CHECK --steps 60 --at 7 --also-checkpointing ARGS -ny 11)
+hbsph_restart_test(restart_ny11_1rank_step31 CHECK --ranks 1 --steps 60 --at 31 ARGS -ny 11)
+hbsph_restart_test(restart_ny21_step120 CHECK --steps 200 --at 120 ARGS -ny 21)
+hbsph_restart_test(restart_ny41_step17 CHECK --steps 40 --at 17 ARGS -ny 41)
+hbsph_restart_test(restart_ny11_picard_step21 CHECK --steps 50 --at 21 ARGS -ny 11 -visc_solver picard)
+hbsph_restart_test(restart_ny21_morris_step33 CHECK --steps 80 --at 33 ARGS -ny 21 -wall_velocity morris -visc_mean harmonic)
+hbsph_restart_test(restart_ny21_explicit_step61 CHECK --steps 100 --at 61 ARGS -ny 21 -viscous_scheme explicit)
+hbsph_restart_test(restart_3d_step9 CHECK --steps 20 --at 9 ARGS -ny 11 -dim 3 -lx 0.3)
+# ... a chain: restarted from a checkpoint that a restarted run wrote (the solver's state travels on).
+add_test(NAME restart_chain COMMAND ${CMAKE_COMMAND} -E env bash -c "set -e; B='${MPIEXEC_EXECUTABLE} ${HBSPH_MPIFLAGS} -n 2 $<TARGET_FILE:hbsph> -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -ny 21 -progress_interval 0'; D=${HBSPH_RUN_OUT}/restart_chain; rm -rf $D; $B -max_steps 90 -output_dir $D/straight >/dev/null; $B -max_steps 30 -checkpoint_interval 30 -output_dir $D/chain >/dev/null; $B -max_steps 60 -checkpoint_interval 30 -restart $D/chain/checkpoint_00000030.h5 -output_dir $D/chain >/dev/null; $B -max_steps 90 -restart $D/chain/checkpoint_00000060.h5 -output_dir $D/chain >/dev/null; cmp $D/straight/profile.csv $D/chain/profile.csv && echo 'passed: 0-30, 30-60, 60-90 equals 0-90 byte for byte'")
+set_tests_properties(restart_chain PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
+# On another number of ranks the checkpoint is read by global id and partitioned anew: only the summation
+# order differs, so with the tight solves of run_ranks2_ny11 the bound of 1 vs 2 ranks applies (1e-9 of the
+# column max; measured 7.7e-12), 2 -> 1 and 1 -> 2 ranks.
+hbsph_restart_test(restart_2to1_ranks CHECK --ranks 2 --restart-ranks 1 --steps 60 --at 30 --tol 1e-9 ARGS -ny 11 ${TIGHT})
+hbsph_restart_test(restart_1to2_ranks CHECK --ranks 1 --restart-ranks 2 --steps 60 --at 23 --tol 1e-9 ARGS -ny 21 ${TIGHT})
+
+# A restart file that cannot continue this run is refused with a sentence that says why (rank 0 reads it,
+# every rank refuses): not a file, not HDF5, a snapshot, HDF5 without /particles, another dimension,
+# resolution, rheology, density or cell grid.
+hbsph_run_test(restart_source 2 ARGS ${BENCH} -ny 11 -max_steps 4 -checkpoint_interval 4 FIXTURES_SETUP restart_src)
+set(CKPT ${HBSPH_RUN_OUT}/restart_source/checkpoint_00000004.h5)
+set(SNAP ${HBSPH_RUN_OUT}/restart_source/snap_000000.h5)
+foreach(c "missing|${HBSPH_RUN_OUT}/no_such.h5|cannot be read \\(No such file"
+          "directory|${HBSPH_RUN_OUT}/restart_source|is a directory, not a checkpoint file"
+          "options_file|${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts|is not an hbsph checkpoint: not an HDF5 file"
+          "snapshot|${SNAP}|is an hbsph snapshot, not a checkpoint")
+  string(REPLACE "|" ";" c "${c}")
+  list(GET c 0 tag)
+  list(GET c 1 file)
+  list(GET c 2 why)
+  hbsph_run_test(bad_restart_${tag} 2 CHECKS "--fail=-restart .*: ${why}" ARGS ${BENCH} -ny 11 -restart ${file} FIXTURES_REQUIRED restart_src)
+endforeach()
+hbsph_run_test(bad_restart_dim 2 CHECKS "--fail=is a checkpoint of a 2D run: this run is 3D \\(-dim\\)" ARGS ${BENCH} -ny 11 -dim 3 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+hbsph_run_test(bad_restart_resolution 2 CHECKS "--fail=was written with dx = 0\\.05: this run has dx = 0\\.0416667" ARGS ${BENCH} -ny 13 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+hbsph_run_test(bad_restart_rheology 2 CHECKS "--fail=is a checkpoint of a herschel_bulkley run: this run is bingham \\(-rheology\\)" ARGS ${BENCH} -ny 11 -rheology bingham -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+hbsph_run_test(bad_restart_rho0 2 CHECKS "--fail=was written with -rho0 1: this run has 2" ARGS ${BENCH} -ny 11 -rho0 2 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+hbsph_run_test(bad_restart_skin 2 CHECKS "--fail=cells of the interaction reach: this run has .*give the same -skin" ARGS ${BENCH} -ny 11 -skin 3 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+find_program(H5COPY h5copy)
+if(H5COPY)
+  add_test(NAME restart_foreign_source COMMAND ${CMAKE_COMMAND} -E env bash -c "rm -f ${HBSPH_RUN_OUT}/foreign.h5 && ${H5COPY} -i ${SNAP} -o ${HBSPH_RUN_OUT}/foreign.h5 -s /density -d /density")
+  set_tests_properties(restart_foreign_source PROPERTIES LABELS run FIXTURES_REQUIRED restart_src FIXTURES_SETUP restart_foreign)
+  hbsph_run_test(bad_restart_foreign_hdf5 2 CHECKS "--fail=is not an hbsph checkpoint: an HDF5 file without /particles" ARGS ${BENCH} -ny 11 -restart ${HBSPH_RUN_OUT}/foreign.h5 FIXTURES_REQUIRED restart_foreign)
+endif()
 
 # A kill during a write leaves every checkpoint under its final name complete, and the newest restarts.
 add_test(NAME kill_during_write COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/kill_during_write.py --hbsph $<TARGET_FILE:hbsph>
