@@ -21,6 +21,7 @@
    unless the user asked for -help), so every option that hbsph's and PETSc's options functions read is
    known, with whether it takes a value, without a list kept by hand. */
 #include <hbsph/errors.h>
+#include <hbsph/hbsph.h> /* HbsphSignalPending */
 #include <ctype.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -132,6 +133,8 @@ static PetscErrorCode FilteredVFPrintf(FILE *fd, const char format[], va_list ap
 {
   static const char flist_format[] = "  %s%s <now %s : formerly %s>: %s (one of)";
 
+  if (E.trial && fd == PETSC_STDOUT) return 0; /* the trial solve is not part of the run: its monitors and views print nothing */
+
   if (!E.in_flist && !strcmp(format, flist_format)) {
     char    buf[1024];
     size_t  len;
@@ -231,6 +234,29 @@ static PetscBool MayBeInput(PetscErrorCode n)
   default:
     return PETSC_FALSE;
   }
+}
+
+static PetscBool SolverOptionsGiven(char *buf, size_t len);
+
+/* PETSc crashed (a signal) in the trial solve with solver options of the user's (PETSc 3.18 does with,
+   e.g., -snes_fd_color or -snes_convergence_estimate here): that is the options' fault, refused in one
+   line, printed by rank 0, or by another crashing rank that rank 0's abort has not stopped within 10 s;
+   the job ends with MPI_Abort (a signal leaves no way back to HbsphEnd). */
+static PetscErrorCode TrialSignal(int sig, void *ctx)
+{
+  char        given[256];
+  PetscMPIInt rank = 0;
+
+  if (!SolverOptionsGiven(given, sizeof(given))) return PetscSignalHandlerDefault(sig, ctx); /* ours: the full report */
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank) { /* rank 0's abort arrives as SIGTERM, which hbsph catches (HbsphSignalsInstall): then go quietly */
+    for (int k = 0; k < 100 && !HbsphSignalPending(); k++) usleep(100000);
+    if (HbsphSignalPending()) _exit(HBSPH_EXIT_REFUSED);
+  }
+  fprintf(stderr, "hbsph: error: the solver options given (%s) crash PETSc in a trial solve on the initial state (signal %d): change or remove them\n", given, sig);
+  fflush(stderr);
+  MPI_Abort(MPI_COMM_WORLD, HBSPH_EXIT_REFUSED);
+  return 0;
 }
 
 static PetscErrorCode Handler(MPI_Comm comm, int line, const char *func, const char *file, PetscErrorCode n, PetscErrorType p, const char *mess, void *ctx)
@@ -479,6 +505,7 @@ PetscErrorCode HbsphErrorsTrialBegin(void)
 {
   PetscFunctionBeginUser;
   E.trial = PETSC_TRUE;
+  PetscCall(PetscPushSignalHandler(TrialSignal, NULL));
   PetscFunctionReturn(0);
 }
 
@@ -486,6 +513,7 @@ PetscErrorCode HbsphErrorsTrialEnd(void)
 {
   PetscFunctionBeginUser;
   E.trial = PETSC_FALSE;
+  PetscCall(PetscPopSignalHandler());
   PetscFunctionReturn(0);
 }
 

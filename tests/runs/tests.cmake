@@ -273,3 +273,15 @@ add_test(NAME options_files COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/
   --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}" --source ${CMAKE_SOURCE_DIR} --cmake ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --out ${HBSPH_RUN_OUT}/options_files)
 set_tests_properties(options_files PROPERTIES LABELS run TIMEOUT 600 ENVIRONMENT "${HBSPH_RUN_ENV}")
 
+
+# The fuzzed command line (tests/runs/fuzz.py): seeded random option sets, each a clean refusal or a run
+# that stops normally. HBSPH_FUZZ_CASES cases (200; fewer in the sanitizer build, which is slower), more
+# with -DHBSPH_FUZZ_CASES=N or HBSPH_FUZZ_CASES=N at run time; HBSPH_FUZZ_SEED picks another seed.
+if(HBSPH_SANITIZE)
+  set(HBSPH_FUZZ_CASES 100 CACHE STRING "Fuzzed command lines in ctest")
+else()
+  set(HBSPH_FUZZ_CASES 200 CACHE STRING "Fuzzed command lines in ctest")
+endif()
+add_test(NAME fuzz_command_line COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/fuzz.py --hbsph $<TARGET_FILE:hbsph>
+  --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}" --source ${CMAKE_SOURCE_DIR} --out ${HBSPH_RUN_OUT}/fuzz --cases ${HBSPH_FUZZ_CASES})
+set_tests_properties(fuzz_command_line PROPERTIES LABELS run TIMEOUT 1800 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
