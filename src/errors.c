@@ -353,15 +353,10 @@ static const char *RawValue(const char *opt, PetscBool *given, char *buf, size_t
 static const char *OptionWithValue(const char *w)
 {
   static char name[256];
-  PetscInt    n;
-  char      **names, **values;
   const char *hit = NULL;
 
-  /* the options PETSc has not been asked for are "left"; the one being read is already used, so look at
-     all options: PetscOptionsGetAll gives them as "-name value -name value ..." */
-  (void)n;
-  (void)names;
-  (void)values;
+  /* PetscOptionsGetAll gives every option as "-name value -name value ..."; prefer the one PETSc's help
+     listed last before the error (the one being read) when several have this value */
   {
     char *all = NULL;
     if (PetscOptionsGetAll(NULL, &all) || !all) return NULL;
@@ -609,6 +604,11 @@ int HbsphEnd(PetscErrorCode ierr, int code)
 
   if (ierr && !IsRefusal()) {
     /* an internal failure: PETSc's trace (replayed if it was recorded), then PETSc's abort from main */
+    if (E.harvesting) {
+      PetscHelpPrintf = E.help_printf;
+      PetscVFPrintf   = E.vfprintf;
+      E.harvesting    = PETSC_FALSE;
+    }
     if (E.recording)
       for (int k = 0; k < E.nframes; k++) (void)PetscTraceBackErrorHandler(PETSC_COMM_SELF, E.frames[k].line, E.frames[k].func, E.frames[k].file, E.frames[k].n, E.frames[k].p, E.frames[k].mess, NULL);
     E.recording = PETSC_FALSE;

@@ -348,7 +348,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Cavity(HbsphSim sim, HbsphScene *sc
   PetscCheck(s->U > 0.0 && s->U < PETSC_MAX_REAL, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_lid %g is out of range: allowed > 0", (double)s->U);
   s->n = 50;
   PetscCall(PetscOptionsInt("-cavity_n", "Fluid particles across the cavity (dx = L/N)", "", s->n, &s->n, NULL));
-  PetscCheck(s->n >= 6, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_n %" PetscInt_FMT " is too small: allowed >= 6 (two kernel supports of 3 dx across)", s->n);
+  PetscCheck(s->n >= 6, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_n %" PetscInt_FMT " is out of range: allowed >= 6 (two kernel supports of 3 dx across)", s->n);
   PetscCall(PetscOptionsReal("-cavity_bn", "Bingham number Bn = sqrt(2) tau0 L/(k U) in the convention of the cavity benchmarks (yield criterion on sqrt(tau:tau)): sets -hb_tau0 = Bn k U/(sqrt(2) L) (default: unset, -hb_tau0 applies)", "", Bn, &Bn, &bn_set));
   PetscCheck(!bn_set || (Bn >= 0.0 && Bn < PETSC_MAX_REAL), sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g is out of range: allowed >= 0", (double)Bn);
   s->nsamples = 101;

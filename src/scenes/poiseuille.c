@@ -106,7 +106,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   PetscOptionsBegin(sim->comm, NULL, "Scene poiseuille: plane Poiseuille flow (the paper's benchmark)", "hbsph");
   s->ny = 21;
   PetscCall(PetscOptionsInt("-ny", "Particle rows across the channel, wall to wall inclusive (dx = H/(ny-1))", "", s->ny, &s->ny, NULL));
-  PetscCheck(s->ny >= 5, sim->comm, PETSC_ERR_USER_INPUT, "-ny %" PetscInt_FMT " is too small: allowed >= 5 (three fluid rows inside the kernel support of 3 dx)", s->ny);
+  PetscCheck(s->ny >= 5, sim->comm, PETSC_ERR_USER_INPUT, "-ny %" PetscInt_FMT " is out of range: allowed >= 5 (three fluid rows inside the kernel support of 3 dx)", s->ny);
   s->H = 0.5;
   PetscCall(PetscOptionsReal("-height", "Channel height H (m)", "", s->H, &s->H, NULL));
   PetscCheck(s->H > 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-height %g is out of range: allowed > 0", (double)s->H);
@@ -120,6 +120,8 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   lx_in   = 12 * sim->dx;
   PetscCall(PetscOptionsReal("-lx", "Periodic length along x (and z in 3D) (m); rounded to whole spacings; default 12 dx", "", lx_in, &lx_in, NULL));
   PetscCheck(lx_in > 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-lx %g is out of range: allowed > 0", (double)lx_in);
+  /* counted in spacings below: the count must fit an integer (the preflight then bounds the particles) */
+  PetscCheck(lx_in / sim->dx < 1e9, sim->comm, PETSC_ERR_USER_INPUT, "-lx %g is out of range: allowed < 1e9 spacings (%g m at dx %g)", (double)lx_in, (double)(1e9 * sim->dx), (double)sim->dx);
   PetscOptionsEnd();
 
   s->nx = PetscMax(1, (PetscInt)PetscFloorReal(lx_in / sim->dx + 0.5));

@@ -80,7 +80,7 @@ hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_rank
 
 # Bad input: refused before any work, naming the option and the allowed range, nothing written: --fail
 # asserts the whole output is the one line "hbsph: error: ..." (rank 0 only), exit code 64 on every rank.
-hbsph_run_test(bad_ny 2 CHECKS "--fail=-ny 3: too small; allowed >= 5" ARGS ${BENCH} -ny 3)
+hbsph_run_test(bad_ny 2 CHECKS "--fail=-ny 3: allowed >= 5 \\(three fluid rows" ARGS ${BENCH} -ny 3)
 hbsph_run_test(bad_hb_k 2 CHECKS "--fail=-hb_k -1: allowed > 0" ARGS ${BENCH} -hb_k -1)
 hbsph_run_test(bad_hb_n 2 CHECKS "--fail=-hb_n 0: allowed > 0" ARGS ${BENCH} -hb_n 0)
 hbsph_run_test(bad_tau0 2 CHECKS "--fail=-hb_tau0 -0\\.5: allowed >= 0" ARGS ${BENCH} -hb_tau0 -0.5)
@@ -90,7 +90,7 @@ hbsph_run_test(bad_c0 2 CHECKS "--fail=-c0 -1: allowed > 0" ARGS ${BENCH} -c0 -1
 hbsph_run_test(bad_height 2 CHECKS "--fail=-height 0: allowed > 0" ARGS ${BENCH} -height 0)
 hbsph_run_test(bad_t_final 2 CHECKS "--fail=-t_final -1: allowed > 0" ARGS ${BENCH} -t_final -1)
 hbsph_run_test(bad_theta 2 CHECKS "--fail=-visc_theta 0\\.2: allowed \\[0\\.5, 1\\]" ARGS ${BENCH} -visc_theta 0.2)
-hbsph_run_test(bad_scene 2 CHECKS "--fail=-scene nope: unknown; allowed poiseuille" ARGS ${BENCH} -scene nope)
+hbsph_run_test(bad_scene 2 CHECKS "--fail=-scene nope: unknown; allowed .*poiseuille" ARGS ${BENCH} -scene nope)
 hbsph_run_test(bad_rheology 2 CHECKS "--fail=-rheology nope: unknown; allowed herschel_bulkley, bingham" ARGS ${BENCH} -rheology nope)
 hbsph_run_test(bad_solver 2 CHECKS "--fail=-visc_solver nope: allowed fixedpoint jacobi picard newton" ARGS ${BENCH} -visc_solver nope)
 hbsph_run_test(bad_misspelled 2 CHECKS "--fail=-hb_kk 3: not used by this run \\(did you mean -hb_k\\?\\)" ARGS ${BENCH} -hb_kk 3)
@@ -135,10 +135,11 @@ hbsph_restart_test(restart_3d_step9 CHECK --steps 20 --at 9 ARGS -ny 11 -dim 3 -
 add_test(NAME restart_chain COMMAND ${CMAKE_COMMAND} -E env bash -c "set -e; B='${MPIEXEC_EXECUTABLE} ${HBSPH_MPIFLAGS} -n 2 $<TARGET_FILE:hbsph> -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -ny 21 -progress_interval 0'; D=${HBSPH_RUN_OUT}/restart_chain; rm -rf $D; $B -max_steps 90 -output_dir $D/straight >/dev/null; $B -max_steps 30 -checkpoint_interval 30 -output_dir $D/chain >/dev/null; $B -max_steps 60 -checkpoint_interval 30 -restart $D/chain/checkpoint_00000030.h5 -output_dir $D/chain >/dev/null; $B -max_steps 90 -restart $D/chain/checkpoint_00000060.h5 -output_dir $D/chain >/dev/null; cmp $D/straight/profile.csv $D/chain/profile.csv && echo 'passed: 0-30, 30-60, 60-90 equals 0-90 byte for byte'")
 set_tests_properties(restart_chain PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
 # On another number of ranks the checkpoint is read by global id and partitioned anew: only the summation
-# order differs, so with the tight solves of run_ranks2_ny11 the bound of 1 vs 2 ranks applies (1e-9 of the
-# column max; measured 7.7e-12), 2 -> 1 and 1 -> 2 ranks.
-hbsph_restart_test(restart_2to1_ranks CHECK --ranks 2 --restart-ranks 1 --steps 60 --at 30 --tol 1e-9 ARGS -ny 11 ${TIGHT})
-hbsph_restart_test(restart_1to2_ranks CHECK --ranks 1 --restart-ranks 2 --steps 60 --at 23 --tol 1e-9 ARGS -ny 21 ${TIGHT})
+# order differs, so with the tight solves of run_ranks2_ny11 (TIGHT_ITS: the Newton iterations clear of
+# the round-off floor, so their counts agree) the bound of 1 vs 2 ranks applies (1e-9 of the column max;
+# measured 3.2e-11 and 6.6e-11), 2 -> 1 and 1 -> 2 ranks.
+hbsph_restart_test(restart_2to1_ranks CHECK --ranks 2 --restart-ranks 1 --steps 60 --at 30 --tol 1e-9 ARGS -ny 11 ${TIGHT_ITS})
+hbsph_restart_test(restart_1to2_ranks CHECK --ranks 1 --restart-ranks 2 --steps 60 --at 23 --tol 1e-9 ARGS -ny 21 ${TIGHT_ITS})
 
 # A restart file that cannot continue this run is refused with a sentence that says why (rank 0 reads it,
 # every rank refuses): not a file, not HDF5, a snapshot, HDF5 without /particles, another dimension,
@@ -180,6 +181,8 @@ foreach(scheme explicit implicit)
   set_tests_properties(valgrind_${scheme} PROPERTIES LABELS memcheck TIMEOUT 600 ENVIRONMENT "${HBSPH_RUN_ENV}")
 endforeach()
 hbsph_run_test(bad_lx 2 CHECKS "--fail=Periodic extent .* is shorter than the interaction reach" ARGS ${BENCH} -ny 11 -lx 0.05)
+# -lx 1e300 overflowed the count of spacings (a float-to-int cast): refused before it
+hbsph_run_test(bad_lx_huge 2 CHECKS "--fail=-lx 1e\\+300: allowed < 1e9 spacings" ARGS ${BENCH} -ny 11 -lx 1e300)
 
 # The scene interface (issue 11) kept the Poiseuille results: short runs against profiles pinned from the
 # commit before it (tests/data/pin_poiseuille/README.md), with that commit's density update
