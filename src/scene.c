@@ -1,5 +1,6 @@
 /* Scene registry, selection and the checks that keep each scene's options its own (include/hbsph/scene.h). */
 #include <hbsph/hbsph.h>
+#include <hbsph/errors.h>
 
 PetscFunctionList HbsphSceneList = NULL;
 
@@ -123,6 +124,9 @@ PetscErrorCode HbsphSceneSetFromOptions(HbsphSim sim, const char name[])
   PetscCall((*create)(sim, &sim->scene));
   PetscCheck(sim->scene.create_particles, sim->comm, PETSC_ERR_PLIB, "Scene %s makes no particles", name);
   PetscCheck(!sim->terms.walls || sim->scene.wall_surface, sim->comm, PETSC_ERR_PLIB, "Scene %s has walls but no wall_surface", name);
+  /* before the listing below, which reads every scene's options: -help is also set, without the user's
+     asking, while src/errors.c collects the option names for its hints */
+  if (!HbsphHelpRequested()) PetscCall(CheckForeignOptions(sim, name));
   PetscCall(PetscOptionsHasHelp(NULL, &help));
   if (help) {
     for (PetscInt s = 0; s < n_scenes; s++) {
@@ -133,7 +137,6 @@ PetscErrorCode HbsphSceneSetFromOptions(HbsphSim sim, const char name[])
       if (!same) PetscCall(ProbeScene(sim, fn, PETSC_FALSE));
     }
   }
-  if (!help) PetscCall(CheckForeignOptions(sim, name));
   PetscFunctionReturn(0);
 }
 

@@ -182,7 +182,7 @@ foreach(scheme explicit implicit)
 endforeach()
 hbsph_run_test(bad_lx 2 CHECKS "--fail=Periodic extent .* is shorter than the interaction reach" ARGS ${BENCH} -ny 11 -lx 0.05)
 # -lx 1e300 overflowed the count of spacings (a float-to-int cast): refused before it
-hbsph_run_test(bad_lx_huge 2 CHECKS "--fail=-lx 1e\\+300: allowed < 1e9 spacings" ARGS ${BENCH} -ny 11 -lx 1e300)
+hbsph_run_test(bad_lx_huge 2 CHECKS "--fail=-lx 1e300: allowed < 1e9 spacings" ARGS ${BENCH} -ny 11 -lx 1e300)
 
 # The scene interface (issue 11) kept the Poiseuille results: short runs against profiles pinned from the
 # commit before it (tests/data/pin_poiseuille/README.md), with that commit's density update
@@ -209,16 +209,17 @@ hbsph_run_test(run_couette_morris_ny21 2 CHECKS --max err_l2_rel=5e-4 --equal st
 hbsph_run_test(run_couette_hb_ny21 2 CHECKS --max err_l2_rel=0.0025 --equal steady=true ARGS ${BENCH} -ny 21 -dpdx 0 -upper_wall_speed 1)
 
 # Scene options belong to their scene: given to another scene they are refused by name before any work;
-# -help lists every scene's options under its name.
-hbsph_run_test(bad_option_of_other_scene 2 CHECKS "--fail=-cavity_n 30 is an option of scene cavity; this run's scene is poiseuille" ARGS ${BENCH} -cavity_n 30)
-hbsph_run_test(bad_option_of_poiseuille 2 CHECKS "--fail=-ny 21 is an option of scene poiseuille; this run's scene is cavity" ARGS -scene cavity -ny 21)
+# -help lists every scene's options under its name. (The patterns match the message's ";" with ".": a ";"
+# in a CMake argument splits it into two.)
+hbsph_run_test(bad_option_of_other_scene 2 CHECKS "--fail=-cavity_n 30 is an option of scene cavity. this run's scene is poiseuille" ARGS ${BENCH} -cavity_n 30)
+hbsph_run_test(bad_option_of_poiseuille 2 CHECKS "--fail=-ny 21 is an option of scene poiseuille. this run's scene is cavity" ARGS -scene cavity -ny 21)
 hbsph_run_test(help_lists_scenes 2 CHECKS --no-summary "--expect=Scene poiseuille:[^\\n]*\\n *-ny " "--expect=Scene cavity:[^\\n]*\\n *-cavity_length "
   "--expect=-cavity_lid <" "--expect=-cavity_reference <" ARGS ${BENCH} -help)
 
 # The lid-driven cavity (issue 11): bad input refused before any work with the option named.
-hbsph_run_test(bad_cavity_lid 2 CHECKS "--fail=-cavity_lid 0\\.? is out of range: allowed > 0" ARGS -scene cavity -cavity_lid 0)
-hbsph_run_test(bad_cavity_n 2 CHECKS "--fail=-cavity_n 5 is too small: allowed >= 6" ARGS -scene cavity -cavity_n 5)
-hbsph_run_test(bad_cavity_bn 2 CHECKS "--fail=-cavity_bn -1\\.? is out of range: allowed >= 0" ARGS -scene cavity -rheology bingham -cavity_bn -1)
+hbsph_run_test(bad_cavity_lid 2 CHECKS "--fail=-cavity_lid 0: allowed > 0" ARGS -scene cavity -cavity_lid 0)
+hbsph_run_test(bad_cavity_n 2 CHECKS "--fail=-cavity_n 5: allowed >= 6" ARGS -scene cavity -cavity_n 5)
+hbsph_run_test(bad_cavity_bn 2 CHECKS "--fail=-cavity_bn -1: allowed >= 0" ARGS -scene cavity -rheology bingham -cavity_bn -1)
 hbsph_run_test(bad_cavity_bn_newtonian 2 CHECKS "--fail=-cavity_bn 5\\.? needs a rheology with a yield stress" ARGS -scene cavity -rheology newtonian -cavity_bn 5)
 hbsph_run_test(bad_cavity_bn_tau0 2 CHECKS "--fail=-cavity_bn 5\\.? and -hb_tau0 both set the yield stress" ARGS -scene cavity -rheology bingham -cavity_bn 5 -hb_tau0 1)
 hbsph_run_test(bad_cavity_reference 2 CHECKS "--fail=-cavity_reference .*no_such.csv cannot be read" ARGS -scene cavity -cavity_reference ${CMAKE_CURRENT_BINARY_DIR}/no_such.csv)
