@@ -28,7 +28,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#define CHECKPOINT_FORMAT "hbsph checkpoint 2"
+#define CHECKPOINT_FORMAT "hbsph checkpoint 3"
 
 /* Read by HbsphCheckpointRead, used by HbsphCheckpointPrimeSolver once the solver exists. */
 static struct {
@@ -80,6 +80,9 @@ static PetscInt StateTable(HbsphSim sim, RealState *t, PetscReal *counters)
   t[n++]     = (RealState){"rate", &sim->rate};
   t[n++]     = (RealState){"t_steady_last", &sim->t_steady_last};
   t[n++]     = (RealState){"E_steady_last", &sim->E_steady_last};
+  t[n++]     = (RealState){"E_window_sum", &sim->E_window_sum};
+  t[n++]     = (RealState){"n_window", &sim->n_window};
+  t[n++]     = (RealState){"t_window_start", &sim->t_window_start};
   t[n++]     = (RealState){"t_steady", &sim->t_steady};
   t[n++]     = (RealState){"step", &counters[0]};
   t[n++]     = (RealState){"steady_hits", &counters[1]};

@@ -147,6 +147,9 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->steady_interval = 200;
   PetscCall(PetscOptionsInt("-steady_interval", "Steps in a window of the steady criterion", "", sim->steady_interval, &sim->steady_interval, NULL));
   PetscCheck(sim->steady_interval >= 1, sim->comm, PETSC_ERR_USER_INPUT, "-steady_interval %" PetscInt_FMT " is out of range: allowed >= 1", sim->steady_interval);
+  sim->steady_window = 0.0;
+  PetscCall(PetscOptionsReal("-steady_window", "Average the RMS velocity over windows of this length (s), sampled every -steady_interval steps, and compare successive windows' means (for flows whose particles keep rearranging, e.g. the cavity); 0: the values -steady_interval steps apart", "", sim->steady_window, &sim->steady_window, NULL));
+  PetscCheck(sim->steady_window >= 0.0 && sim->steady_window < PETSC_MAX_REAL, sim->comm, PETSC_ERR_USER_INPUT, "-steady_window %g is out of range: allowed >= 0", (double)sim->steady_window);
 
   /* Output */
   PetscCall(PetscStrncpy(sim->output_dir, "out", sizeof(sim->output_dir)));

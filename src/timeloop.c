@@ -186,7 +186,9 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
    velocity, |E(t) - E(t - W)| / (E W). A per-step max|du|/dt would measure the acoustic jitter of the
    particles (pressure noise as rows of particles slide past each other), not the approach to steady
    flow; over a window of many acoustic periods it is the approach that remains. Two consecutive
-   windows must pass. */
+   windows must pass. With -steady_window T, E is the mean of its samples over windows of length T and
+   successive windows' means are compared (W = T): where the particles keep rearranging in a steady flow
+   (a cavity's vortex), E itself fluctuates by more than the tolerance allows between two samples. */
 static PetscErrorCode CheckSteady(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
@@ -200,17 +202,30 @@ static PetscErrorCode CheckSteady(HbsphSim sim)
   }
   PetscCall(MPIU_Allreduce(loc, glob, 2, MPIU_REAL, MPIU_SUM, sim->comm));
   E = glob[1] > 0 ? PetscSqrtReal(glob[0] / glob[1]) : 0.0;
-  if (sim->t_steady_last > 0.0 || sim->step > 0) {
-    const PetscReal W = sim->t - sim->t_steady_last;
-    sim->rate         = W > 0 ? PetscAbsReal(E - sim->E_steady_last) / (PetscMax(E, PETSC_SMALL) * W) : PETSC_MAX_REAL;
-    sim->steady_hits  = (sim->rate < sim->steady_tol && sim->t_steady_last > 0.0) ? sim->steady_hits + 1 : 0;
-    if (sim->steady_hits >= 2 && sim->t_steady < 0.0) {
-      sim->t_steady  = sim->t;
-      sim->averaging = (PetscBool)(sim->steady_average > 0.0);
-    }
+  if (sim->steady_window > 0.0) {
+    PetscBool closed = (PetscBool)(sim->t - sim->t_window_start >= sim->steady_window * (1.0 - 1e-12));
+    sim->E_window_sum += E;
+    sim->n_window += 1.0;
+    if (closed) {
+      E                   = sim->E_window_sum / sim->n_window;
+      sim->E_window_sum   = 0.0;
+      sim->n_window       = 0.0;
+      sim->t_window_start = sim->t;
+    } else E = -1.0; /* no new value */
   }
-  sim->t_steady_last = sim->t;
-  sim->E_steady_last = E;
+  if (E >= 0.0) {
+    if (sim->t_steady_last > 0.0 || sim->step > 0) {
+      const PetscReal W = sim->t - sim->t_steady_last;
+      sim->rate         = W > 0 ? PetscAbsReal(E - sim->E_steady_last) / (PetscMax(E, PETSC_SMALL) * W) : PETSC_MAX_REAL;
+      sim->steady_hits  = (sim->rate < sim->steady_tol && sim->t_steady_last > 0.0) ? sim->steady_hits + 1 : 0;
+      if (sim->steady_hits >= 2 && sim->t_steady < 0.0) {
+        sim->t_steady  = sim->t;
+        sim->averaging = (PetscBool)(sim->steady_average > 0.0);
+      }
+    }
+    sim->t_steady_last = sim->t;
+    sim->E_steady_last = E;
+  }
   /* steady, once the averaging window after it (-steady_average) has passed too */
   if (sim->t_steady >= 0.0 && sim->t >= sim->t_steady + sim->steady_average * (1.0 - 1e-12)) sim->steady = PETSC_TRUE;
   PetscFunctionReturn(0);

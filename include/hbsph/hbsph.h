@@ -81,6 +81,8 @@ struct _n_HbsphSim {
   PetscInt           cap_save;
   PetscInt           steady_interval, steady_hits;
   PetscReal          t_steady_last, E_steady_last;
+  PetscReal          steady_window;   /* > 0: compare the means of E over windows of this length (s) */
+  PetscReal          E_window_sum, n_window, t_window_start; /* the window being summed */
   PetscBool          steady;
   PetscReal          steady_average;  /* after steady state, run this much longer while scenes average their reports */
   PetscReal          t_steady;        /* when the steady criterion was met (-1: not yet) */

@@ -28,11 +28,15 @@ typedef struct {
   PetscReal *avg_line, *avg_ref; /* sums: 2 nsamples * dim, nref */
 } Cavity;
 
+/* Inside, or past the wall surface by less than half a spacing (the first row of wall particles): a
+   particle squeezed against a wall (the lid's corners) may touch the surface and is pushed back by the
+   wall's pressure; one that reaches the wall particles has left the fluid (the run diverges). */
 static PetscBool FluidInside(HbsphSim sim, const PetscReal *x)
 {
-  const Cavity *s = (const Cavity *)sim->scene.ctx;
+  const Cavity   *s = (const Cavity *)sim->scene.ctx;
+  const PetscReal m = 0.5 * sim->dx;
   for (PetscInt k = 0; k < sim->dim; k++)
-    if (!(x[k] > 0.0 && x[k] < s->L)) return PETSC_FALSE;
+    if (!(x[k] > -m && x[k] < s->L + m)) return PETSC_FALSE;
   return PETSC_TRUE;
 }
 
