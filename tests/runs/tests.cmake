@@ -234,6 +234,14 @@ hbsph_run_test(cavity_ranks2 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/cavity_ran
 # steady), centrelines averaged from t = 6: measured RMS deviation 0.0459 (largest 0.127); bound 0.055 (the
 # run is deterministic on a machine; the margin covers other compilers' round-off growing in the
 # particles' mixing). The resolution study (docs/RESULTS.md) goes to N = 100.
+# Steady state of the Re = 100 cavity at 25 x 25 from the windowed criterion of inputs/cavity.opts (the mean
+# RMS velocity over windows of 2 s) before t_final = 60: measured steady at t = 34.2 on 2 ranks, 20.1 on 1
+# (when the noise of the circulating particles lets two windows pass depends on the summation order);
+# sampled without windows, the RMS velocity fluctuates by more than the tolerance and the run was not
+# steady by t = 38. Then 5 s of averaged centrelines: RMS deviation from Ghia et al. 0.0243 (1 rank
+# 0.0239): bound 0.028, the margin as for cavity_ghia_n16.
+hbsph_run_test(cavity_steady_n25 2 CHECKS --equal steady=true --max reference_rms=0.028 --equal status=\"ok\"
+  ARGS ${CAVITY} -cavity_n 25 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/ghia1982_re100.csv)
 hbsph_run_test(cavity_ghia_n16 2 CHECKS --max reference_rms=0.055 --min average_samples=50 --equal status=\"ok\"
   ARGS ${CAVITY} -cavity_n 16 -t_final 8 -cavity_average_from 6 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/ghia1982_re100.csv)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
