@@ -4,7 +4,8 @@
      /particles  N x record   every owned particle's migrating fields (HbsphParticlesPack), in rank order
      /xref       N x dim      each one's position at the last neighbour-list build (the Verlet reference)
      /counts     ranks        particles per rank, so a restart on as many ranks reads back the same layout
-     /owner      cells        the cell -> rank map, so ownership (and summation order) is unchanged
+     /owner      cells        the cell -> rank map in cell-id order, so ownership (and summation order) is
+                              unchanged (written and read in blocks by all ranks: src/cellmap.c)
      attributes on /particles: "format" (CHECKPOINT_FORMAT), time-stepping, steady-criterion, counter and
      decomposition state, and what must match on restart (scene, rheology, dim, dx, box, rho0, cells).
    Written as name.tmp and renamed when complete: a run killed mid-write leaves the earlier checkpoints
@@ -163,42 +164,33 @@ static PetscErrorCode ReadOwned(HbsphSim sim, PetscViewer viewer, const char nam
   PetscFunctionReturn(0);
 }
 
-/* The cell -> rank map as /owner (written from rank 0, where the map is complete). Collective. The
-   decomposition's format lives here and in ReadOwnerMap only. */
+/* The cell -> rank map as /owner, in cell-id order, each rank writing its block of the map's directory
+   (src/cellmap.c). Collective. The decomposition's format lives here and in ReadOwnerMap only. */
 static PetscErrorCode WriteOwnerMap(HbsphSim sim, PetscViewer viewer)
 {
-  PetscReal      dummy = 0, *own = &dummy;
-  const PetscInt nc    = sim->rank == 0 ? sim->D->ncells : 0;
+  Vec v;
 
   PetscFunctionBeginUser;
-  if (nc) {
-    PetscCall(PetscMalloc1(nc, &own));
-    for (PetscInt c = 0; c < nc; c++) own[c] = (PetscReal)sim->D->owner[c];
-  }
-  PetscCall(WriteOwned(sim, viewer, "owner", 1, nc, own));
-  if (nc) PetscCall(PetscFree(own));
+  PetscCall(HbsphCellMapGetOwnerVec(sim->D, &v));
+  PetscCall(PetscObjectSetName((PetscObject)v, "owner"));
+  PetscCall(VecView(v, viewer));
+  PetscCall(VecDestroy(&v));
   PetscFunctionReturn(0);
 }
 
-/* The cell -> rank map of a checkpoint written on as many ranks. Collective. */
+/* The cell -> rank map of a checkpoint written on as many ranks, read in blocks by every rank. Collective. */
 static PetscErrorCode ReadOwnerMap(HbsphSim sim, PetscViewer viewer)
 {
-  const PetscScalar *a;
-  Vec                v;
+  Vec v;
 
   PetscFunctionBeginUser;
   PetscCall(VecCreate(sim->comm, &v));
-  PetscCall(VecSetSizes(v, sim->rank == 0 ? sim->D->ncells : 0, PETSC_DETERMINE));
+  PetscCall(VecSetSizes(v, PETSC_DECIDE, sim->D->ncells));
   PetscCall(VecSetFromOptions(v));
   PetscCall(PetscObjectSetName((PetscObject)v, "owner"));
   PetscCall(VecLoad(v, viewer));
-  if (sim->rank == 0) {
-    PetscCall(VecGetArrayRead(v, &a));
-    for (PetscInt c = 0; c < sim->D->ncells; c++) sim->D->owner[c] = (PetscMPIInt)a[c];
-    PetscCall(VecRestoreArrayRead(v, &a));
-  }
+  PetscCall(HbsphCellMapSetFromOwnerVec(sim->D, v));
   PetscCall(VecDestroy(&v));
-  PetscCallMPI(MPI_Bcast(sim->D->owner, (PetscMPIInt)sim->D->ncells, MPI_INT, 0, sim->comm));
   sim->D->partitioned = PETSC_TRUE;
   PetscFunctionReturn(0);
 }

@@ -1,23 +1,40 @@
 /* Sparse, sender-driven exchange of fixed-size records: PetscCommBuildTwoSided tells each receiver who
    sends how many records and from which offset, and a temporary PetscSF moves them. Memory and traffic
-   scale with the number of communicating neighbours, not with the number of ranks. */
+   scale with the number of communicating neighbours, not with the number of ranks: nothing here holds an
+   array of the communicator's size (HbsphDomainCreate selects PETSc's NBX rendezvous, whose default below
+   1024 ranks is an Allreduce of that size). */
 #include <hbsph/domain.h>
 
-PetscErrorCode HbsphExchangePlan(PetscMPIInt size, const PetscInt count[], PetscInt offset[], PetscInt *nto, PetscMPIInt **toranks, PetscInt **tocounts)
+/* Group n items by destination: order[] lists the items with dest != self rank by rank (increasing rank,
+   items in increasing index within a rank), toranks/tocounts the nto destinations. Sorting (rank, index)
+   keys costs O(n log n) and no array of the communicator's size. Free with PetscFree3(toranks, tocounts,
+   order). */
+PetscErrorCode HbsphExchangePlan(PetscInt n, const PetscMPIInt dest[], PetscMPIInt self, PetscInt *nto, PetscMPIInt **toranks, PetscInt **tocounts, PetscInt **order)
 {
+  PetscInt64 *key;
+  PetscInt    m = 0, ng = 0;
+
   PetscFunctionBeginUser;
-  *nto      = 0;
-  offset[0] = 0;
-  for (PetscMPIInt r = 0; r < size; r++) {
-    offset[r + 1] = offset[r] + count[r];
-    if (count[r]) (*nto)++;
-  }
-  PetscCall(PetscMalloc2(*nto, toranks, *nto, tocounts));
-  for (PetscMPIInt r = 0, k = 0; r < size; r++)
-    if (count[r]) {
-      (*toranks)[k]    = r;
-      (*tocounts)[k++] = count[r];
+  PetscCall(PetscMalloc1(n, &key));
+  for (PetscInt i = 0; i < n; i++)
+    if (dest[i] != self) key[m++] = (PetscInt64)dest[i] * (PetscInt64)n + i;
+  PetscCall(PetscSortInt64(m, key));
+  for (PetscInt k = 0; k < m; k++)
+    if (k == 0 || key[k] / n != key[k - 1] / n) ng++;
+  PetscCall(PetscMalloc3(ng, toranks, ng, tocounts, m, order));
+  ng = 0;
+  for (PetscInt k = 0; k < m; k++) {
+    const PetscMPIInt r = (PetscMPIInt)(key[k] / n);
+    if (k == 0 || r != (*toranks)[ng - 1]) {
+      (*toranks)[ng]  = r;
+      (*tocounts)[ng] = 0;
+      ng++;
     }
+    (*tocounts)[ng - 1]++;
+    (*order)[k] = (PetscInt)(key[k] % n);
+  }
+  *nto = ng;
+  PetscCall(PetscFree(key));
   PetscFunctionReturn(0);
 }
 
@@ -70,5 +87,25 @@ PetscErrorCode HbsphExchangeRecords(MPI_Comm comm, PetscInt rec, PetscInt nto, c
   PetscCall(PetscFree(fromranks));
   PetscCall(PetscFree(fromdata));
   PetscCall(PetscFree(todata));
+  PetscFunctionReturn(0);
+}
+
+/* Records of `rec` reals, record i going to dest[i] (dest[i] == self: not sent): the plan and the exchange in
+   one call. */
+PetscErrorCode HbsphExchangeSend(MPI_Comm comm, PetscMPIInt self, PetscInt n, const PetscMPIInt dest[], PetscInt rec, const PetscReal *records, PetscInt *nrecv, PetscReal **recvbuf, PetscMPIInt **recvrank)
+{
+  PetscInt     nto, *tocounts, *order;
+  PetscMPIInt *toranks;
+  PetscReal   *sendbuf;
+  PetscInt     nsend = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(HbsphExchangePlan(n, dest, self, &nto, &toranks, &tocounts, &order));
+  for (PetscInt r = 0; r < nto; r++) nsend += tocounts[r];
+  PetscCall(PetscMalloc1(nsend * rec + 1, &sendbuf));
+  for (PetscInt k = 0; k < nsend; k++) PetscCall(PetscArraycpy(&sendbuf[k * rec], &records[order[k] * rec], rec));
+  PetscCall(HbsphExchangeRecords(comm, rec, nto, toranks, tocounts, sendbuf, nrecv, recvbuf, recvrank));
+  PetscCall(PetscFree(sendbuf));
+  PetscCall(PetscFree3(toranks, tocounts, order));
   PetscFunctionReturn(0);
 }

@@ -9,46 +9,6 @@ typedef struct {
   PetscInt    wrap[HBSPH_MAX_DIM]; /* -1, 0, +1 per axis: the ghost sits at x - wrap * len */
 } GhostRequest;
 
-/* For owned particle i, the (rank, wrap) pairs whose cells touch i's cell, without duplicates. */
-static PetscInt GhostTargets(const HbsphDomain *D, const PetscReal *x, PetscMPIInt ranks[], PetscInt wraps[][HBSPH_MAX_DIM])
-{
-  PetscInt ic[HBSPH_MAX_DIM] = {0, 0, 0}, nnb = 1, n = 0;
-  for (PetscInt k = 0; k < D->dim; k++) {
-    nnb *= 3;
-    ic[k] = (PetscInt)PetscFloorReal((x[k] - D->lo[k]) / D->cell[k]);
-    if (D->periodic[k]) ic[k] = ((ic[k] % D->ncell[k]) + D->ncell[k]) % D->ncell[k];
-    else ic[k] = PetscMin(PetscMax(ic[k], 0), D->ncell[k] - 1);
-  }
-  for (PetscInt o = 0; o < nnb; o++) {
-    PetscInt  jc[HBSPH_MAX_DIM] = {0, 0, 0}, w[HBSPH_MAX_DIM] = {0, 0, 0}, oo = o;
-    PetscBool ok = PETSC_TRUE, self_unshifted;
-    for (PetscInt k = 0; k < D->dim; k++, oo /= 3) {
-      PetscInt j = ic[k] + (oo % 3) - 1;
-      if (D->periodic[k]) {
-        if (j < 0) {
-          j += D->ncell[k];
-          w[k] = -1;
-        } else if (j >= D->ncell[k]) {
-          j -= D->ncell[k];
-          w[k] = 1;
-        }
-      } else if (j < 0 || j >= D->ncell[k]) ok = PETSC_FALSE;
-      jc[k] = j;
-    }
-    if (!ok) continue;
-    const PetscMPIInt r = D->owner[jc[0] + D->ncell[0] * (jc[1] + D->ncell[1] * jc[2])];
-    self_unshifted      = (PetscBool)(r == D->rank && !w[0] && !w[1] && !w[2]);
-    if (self_unshifted) continue;
-    PetscBool dup = PETSC_FALSE;
-    for (PetscInt q = 0; q < n && !dup; q++) dup = (PetscBool)(ranks[q] == r && wraps[q][0] == w[0] && wraps[q][1] == w[1] && wraps[q][2] == w[2]);
-    if (dup) continue;
-    ranks[n] = r;
-    for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) wraps[n][k] = w[k];
-    n++;
-  }
-  return n;
-}
-
 static PetscErrorCode GetUnit(HbsphDomain *D, PetscInt bs, MPI_Datatype *unit)
 {
   PetscFunctionBeginUser;
@@ -69,45 +29,50 @@ PetscErrorCode HbsphDomainBuildHalo(HbsphDomain *D, HbsphParticles *P)
 {
   const PetscInt d = P->dim, rec = 1 + HBSPH_MAX_DIM;
   GhostRequest  *req;
-  PetscInt       nreq = 0, capreq = P->n_owned + 16, nself = 0, nrecv, *count, nto = 0, *tocounts, *offset;
-  PetscMPIInt   *toranks, *recvrank;
+  PetscInt       nreq = 0, capreq = P->n_owned + 16, nself = 0, nrecv, nto = 0, *tocounts, *order, nsend;
+  PetscMPIInt   *toranks, *recvrank, *dest;
   PetscReal     *sendbuf, *recvbuf;
   PetscSFNode   *remote;
   PetscInt      *ilocal;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_HALO_BUILD, 0, 0, 0, 0));
+  /* For owned particle i, the ghost targets of its cell: the (rank, wrap) pairs owning the cells next to it. */
   PetscCall(PetscMalloc1(capreq, &req));
   for (PetscInt i = 0; i < P->n_owned; i++) {
-    PetscMPIInt ranks[27];
-    PetscInt    wraps[27][HBSPH_MAX_DIM];
-    const PetscInt n = GhostTargets(D, &P->x[i * d], ranks, wraps);
+    const PetscInt k = HbsphCellOwnIndex(D, HbsphDomainCellOf(D, &P->x[i * d]));
+    PetscCheck(k >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONGSTATE, "Owned particle %" PetscInt_FMT " is not in a cell of this rank: migrate first", i);
+    const PetscInt n = D->tgt_off[k + 1] - D->tgt_off[k];
     if (nreq + n > capreq) {
       capreq = 2 * (nreq + n);
       PetscCall(PetscRealloc(capreq * sizeof(GhostRequest), &req));
     }
-    for (PetscInt q = 0; q < n; q++) {
-      req[nreq].rank  = ranks[q];
+    for (PetscInt q = D->tgt_off[k]; q < D->tgt_off[k + 1]; q++) {
+      req[nreq].rank  = D->tgt[q].rank;
       req[nreq].index = i;
-      for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) req[nreq].wrap[k] = wraps[q][k];
+      for (PetscInt c = 0; c < HBSPH_MAX_DIM; c++) req[nreq].wrap[c] = D->tgt[q].wrap[c];
       nreq++;
     }
   }
   /* Remote requests grouped by destination rank; self requests (periodic images) stay local. */
-  PetscCall(PetscCalloc2(D->size, &count, D->size + 1, &offset));
+  PetscCall(PetscMalloc1(nreq + 1, &dest));
   for (PetscInt q = 0; q < nreq; q++) {
+    dest[q] = req[q].rank;
     if (req[q].rank == D->rank) nself++;
-    else count[req[q].rank]++;
   }
-  PetscCall(HbsphExchangePlan(D->size, count, offset, &nto, &toranks, &tocounts));
-  PetscCall(PetscMalloc1((nreq - nself) * rec, &sendbuf));
-  for (PetscInt q = 0; q < nreq; q++) {
-    if (req[q].rank == D->rank) continue;
-    PetscReal *s = &sendbuf[(offset[req[q].rank]++) * rec];
-    s[0]         = (PetscReal)req[q].index;
-    for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) s[1 + k] = (PetscReal)req[q].wrap[k];
+  PetscCall(HbsphExchangePlan(nreq, dest, D->rank, &nto, &toranks, &tocounts, &order));
+  nsend = nreq - nself;
+  PetscCall(PetscMalloc1(nsend * rec + 1, &sendbuf));
+  for (PetscInt m = 0; m < nsend; m++) {
+    const GhostRequest *r = &req[order[m]];
+    PetscReal          *s = &sendbuf[m * rec];
+    s[0]                  = (PetscReal)r->index;
+    for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) s[1 + k] = (PetscReal)r->wrap[k];
   }
   PetscCall(HbsphExchangeRecords(D->comm, rec, nto, toranks, tocounts, sendbuf, &nrecv, &recvbuf, &recvrank));
+  D->n_halo_ranks = 0;
+  for (PetscInt l = 0; l < nrecv; l++)
+    if (l == 0 || recvrank[l] != recvrank[l - 1]) D->n_halo_ranks++;
 
   /* Ghost order: remote ghosts from lower ranks, own periodic images, remote ghosts from higher ranks. */
   const PetscInt nghost = nrecv + nself;
@@ -148,8 +113,8 @@ PetscErrorCode HbsphDomainBuildHalo(HbsphDomain *D, HbsphParticles *P)
   PetscCall(PetscFree(recvbuf));
   PetscCall(PetscFree(recvrank));
   PetscCall(PetscFree(sendbuf));
-  PetscCall(PetscFree2(toranks, tocounts));
-  PetscCall(PetscFree2(count, offset));
+  PetscCall(PetscFree3(toranks, tocounts, order));
+  PetscCall(PetscFree(dest));
   PetscCall(PetscFree(req));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_HALO_BUILD, 0, 0, 0, 0));
 

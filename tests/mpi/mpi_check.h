@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <hbsph/kernel.h>
+#include <hbsph/domain.h>
 
 static PETSC_UNUSED int mpi_check_failures = 0; /* this rank's failed checks */
 static PETSC_UNUSED int mpi_check_reported = 0; /* printed failure messages (capped) */
@@ -23,6 +24,107 @@ static PETSC_UNUSED int mpi_check_reported = 0; /* printed failure messages (cap
       }                                                                                                                                                                                                                                                  \
     }                                                                                                                                                                                                                                                    \
   } while (0)
+
+/* The global cell -> rank map assembled from every rank's own cells (a test's reference: O(cells) on each
+   rank, which hbsph itself never holds), and the number of cells not owned exactly once. */
+static inline PetscErrorCode MpiCheckGatherOwners(const HbsphDomain *D, PetscMPIInt **owner, PetscInt *nbad)
+{
+  PetscInt *sum, *cnt;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscCalloc2(D->ncells, &sum, D->ncells, &cnt));
+  PetscCall(PetscMalloc1(D->ncells, owner));
+  for (PetscInt k = 0; k < D->nown; k++) {
+    sum[D->own[k]] += D->rank;
+    cnt[D->own[k]] += 1;
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, sum, (PetscMPIInt)D->ncells, MPIU_INT, MPI_SUM, D->comm));
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, cnt, (PetscMPIInt)D->ncells, MPIU_INT, MPI_SUM, D->comm));
+  *nbad = 0;
+  for (PetscInt c = 0; c < D->ncells; c++) {
+    (*owner)[c] = cnt[c] == 1 ? (PetscMPIInt)sum[c] : -1;
+    if (cnt[c] != 1) (*nbad)++;
+  }
+  PetscCall(PetscFree2(sum, cnt));
+  PetscFunctionReturn(0);
+}
+
+/* The distributed map against the gathered one (owner[], from MpiCheckGatherOwners): this rank's own cells
+   are exactly those the map gives it; its ring is exactly the cells next to them (3^dim stencil, periodic
+   wrap, computed here independently) that others own, each with its owner; each own cell's ghost targets
+   are exactly the distinct (owner, periodic image) pairs of its neighbours but (this rank, no image); the
+   directory block holds consecutive curve positions and the right owner of each of its cells, and the
+   blocks of all ranks cover every cell once. Returns the number of failed checks on this rank. */
+static inline PetscErrorCode MpiCheckCellMap(const HbsphDomain *D, const PetscMPIInt *owner, PetscInt *nfail)
+{
+  const PetscInt N = D->ncells;
+  PetscInt      *ring_exp, *cover, nown = 0, nnb = 1, fails = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscCalloc2(N, &ring_exp, N, &cover));
+  for (PetscInt k = 0; k < D->dim; k++) nnb *= 3;
+  for (PetscInt c = 0; c < N; c++) {
+    if (owner[c] != D->rank) continue;
+    nown++;
+    const PetscInt ic[3] = {c % D->ncell[0], (c / D->ncell[0]) % D->ncell[1], c / (D->ncell[0] * D->ncell[1])};
+    PetscInt       kown  = -1, ntgt = 0;
+    PetscMPIInt    tr[27];
+    PetscInt       tw[27][3];
+    for (PetscInt k = 0; k < D->nown; k++)
+      if (D->own[k] == c) kown = k;
+    if (kown < 0) fails++;
+    for (PetscInt o = 0; o < nnb; o++) {
+      PetscInt  jc[3] = {0, 0, 0}, w[3] = {0, 0, 0}, oo = o;
+      PetscBool in = PETSC_TRUE;
+      for (PetscInt k = 0; k < D->dim; k++, oo /= 3) {
+        PetscInt j = ic[k] + oo % 3 - 1;
+        if (j < 0 || j >= D->ncell[k]) {
+          if (!D->periodic[k]) in = PETSC_FALSE;
+          w[k] = j < 0 ? -1 : 1;
+          j    = (j + D->ncell[k]) % D->ncell[k];
+        }
+        jc[k] = j;
+      }
+      if (!in) continue;
+      const PetscInt nb = jc[0] + D->ncell[0] * (jc[1] + D->ncell[1] * jc[2]);
+      if (owner[nb] != D->rank) ring_exp[nb] = 1;
+      if (owner[nb] == D->rank && !w[0] && !w[1] && !w[2]) continue;
+      PetscBool dup = PETSC_FALSE;
+      for (PetscInt t = 0; t < ntgt; t++) dup = (PetscBool)(dup || (tr[t] == owner[nb] && tw[t][0] == w[0] && tw[t][1] == w[1] && tw[t][2] == w[2]));
+      if (dup) continue;
+      tr[ntgt] = owner[nb];
+      for (PetscInt k = 0; k < 3; k++) tw[ntgt][k] = w[k];
+      ntgt++;
+    }
+    if (kown >= 0) { /* the targets, as sets */
+      if (D->tgt_off[kown + 1] - D->tgt_off[kown] != ntgt) fails++;
+      for (PetscInt t = 0; t < ntgt; t++) {
+        PetscBool found = PETSC_FALSE;
+        for (PetscInt q = D->tgt_off[kown]; q < D->tgt_off[kown + 1]; q++)
+          found = (PetscBool)(found || (D->tgt[q].rank == tr[t] && D->tgt[q].wrap[0] == tw[t][0] && D->tgt[q].wrap[1] == tw[t][1] && D->tgt[q].wrap[2] == tw[t][2]));
+        if (!found) fails++;
+      }
+    }
+  }
+  if (nown != D->nown) fails++;
+  {
+    PetscInt nring = 0;
+    for (PetscInt c = 0; c < N; c++) nring += ring_exp[c];
+    if (nring != D->nring) fails++;
+    for (PetscInt k = 0; k < D->nring; k++)
+      if (!ring_exp[D->ring[k]] || D->ring_owner[k] != owner[D->ring[k]] || (k > 0 && D->ring[k] <= D->ring[k - 1])) fails++;
+  }
+  for (PetscInt s = 0; s < D->ndir; s++) {
+    cover[D->dir_cell[s]]++;
+    if (D->dir_owner[s] != owner[D->dir_cell[s]] || HbsphCellCurveIndex(D, D->dir_cell[s]) != D->dir_start + s) fails++;
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, cover, (PetscMPIInt)N, MPIU_INT, MPI_SUM, D->comm));
+  for (PetscInt c = 0; c < N; c++)
+    if (cover[c] != 1) fails++;
+  PetscCall(PetscFree2(ring_exp, cover));
+  *nfail = fails;
+  PetscFunctionReturn(0);
+}
 
 /* splitmix64: a counter-based generator, so a particle's random numbers are a function of its gid. */
 static inline uint64_t MpiCheckMix(uint64_t z)

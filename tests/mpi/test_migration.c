@@ -8,7 +8,9 @@
        MPI_Allreduce of a per-gid count),
      - each particle's migrating data (position = the expected trajectory, bitwise; velocity, mass,
        density, kind as functions of the gid) is intact, owned particles are ordered fluid first,
-     - every owned particle lies in a cell its rank owns: D->owner[HbsphDomainCellOf(D, x)] == rank,
+     - the distributed cell map (own cells, ring, ghost targets, directory) agrees with the map gathered
+       from all ranks (MpiCheckCellMap), and a rebuild without repartition asks the directory nothing,
+     - every owned particle lies in a cell its rank owns: the gathered map (MpiCheckGatherOwners) names this rank for HbsphDomainCellOf(D, x),
      - the ghosts are exactly the set the cell-granularity halo must produce (for each particle j and
        periodic image m: on every rank owning a cell adjacent to the image's cell, except j's owner for
        m = 0), each once, with its owner's data and position + image shift,
@@ -50,7 +52,7 @@ static void CellCoordsOf(const HbsphDomain *D, PetscInt c, PetscInt ic[])
 }
 
 /* The expected ghosts on this rank as sorted keys (gid, image m); the image sits at x_j + m L. */
-static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, PetscInt n, const PetscReal *xe, PetscInt *nkeys, int64_t **keys)
+static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, const PetscMPIInt *owner, PetscInt n, const PetscReal *xe, PetscInt *nkeys, int64_t **keys)
 {
   const PetscInt dim = D->dim;
   PetscInt cap = 1024, nk = 0, nimg = 1, nnb = 1;
@@ -59,7 +61,7 @@ static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, PetscInt n, const Pet
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(cap, keys));
   PetscCall(PetscMalloc1(D->ncells, &mine));
-  for (PetscInt c = 0; c < D->ncells; c++) mine[c] = (PetscBool)(D->owner[c] == D->rank);
+  for (PetscInt c = 0; c < D->ncells; c++) mine[c] = (PetscBool)(owner[c] == D->rank);
   for (PetscInt k = 0; k < dim; k++) {
     nimg *= 3;
     nnb *= 3;
@@ -67,7 +69,7 @@ static PetscErrorCode ExpectedGhosts(const HbsphDomain *D, PetscInt n, const Pet
   for (PetscInt j = 0; j < n; j++) {
     PetscInt ic[3];
     CellCoordsOf(D, HbsphDomainCellOf(D, &xe[j * dim]), ic);
-    const PetscBool own_j = (PetscBool)(D->owner[HbsphDomainCellOf(D, &xe[j * dim])] == D->rank);
+    const PetscBool own_j = (PetscBool)(owner[HbsphDomainCellOf(D, &xe[j * dim])] == D->rank);
     for (PetscInt im = 0; im < nimg; im++) {
       PetscInt m[3] = {0, 0, 0}, t = im, base[3] = {0, 0, 0};
       PetscBool valid = PETSC_TRUE, hit = PETSC_FALSE;
@@ -179,9 +181,25 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
             *x = PetscMin(PetscMax(*x, lo[k]), hi[k]);
         }
       }
-      PetscCall(HbsphDomainRebuild(D, P));
+      {
+        const PetscInt64 nq = D->n_queries;
+        const PetscInt   np = D->n_partitions;
+        PetscCall(HbsphDomainRebuild(D, P));
+        /* moves of half a cell: every destination is an own or ring cell, so a rebuild that keeps the map
+           talks to neighbours only and asks the directory nothing */
+        MPI_CHECK(D->n_partitions != np || D->n_queries == nq, rank_g, "%dD %s round %" PetscInt_FMT ": %" PetscInt64_FMT " directory queries in a rebuild without repartition", (int)dim, ModeNames[mode], rnd, D->n_queries - nq);
+      }
     }
 
+    /* the distributed cell map against the gathered one */
+    PetscMPIInt *owner;
+    {
+      PetscInt nbad, nfail;
+      PetscCall(MpiCheckGatherOwners(D, &owner, &nbad));
+      MPI_CHECK(nbad == 0, rank_g, "%dD %s round %" PetscInt_FMT ": %" PetscInt_FMT " cells not owned exactly once", (int)dim, ModeNames[mode], rnd, nbad);
+      PetscCall(MpiCheckCellMap(D, owner, &nfail));
+      MPI_CHECK(nfail == 0, rank_g, "%dD %s round %" PetscInt_FMT ": %" PetscInt_FMT " failed checks of the distributed cell map (own, ring, targets, directory)", (int)dim, ModeNames[mode], rnd, nfail);
+    }
     /* count and identity */
     {
       PetscInt64 nglob;
@@ -203,14 +221,14 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
       PetscBool ok = (PetscBool)(P->mass[i] == Mass(g) && P->rho[i] == Rho(g) && P->kind[i] == (PetscReal)Kind(g));
       for (PetscInt k = 0; k < dim; k++) ok = (PetscBool)(ok && P->u[i * dim + k] == Vel(g, k) && P->x[i * dim + k] == xe[g * dim + k]);
       MPI_CHECK(ok, rank_g, "%dD %s round %" PetscInt_FMT ": gid %" PetscInt_FMT " lost its data (x0 %.17g vs %.17g, mass %.17g)", (int)dim, ModeNames[mode], rnd, g, (double)P->x[i * dim], (double)xe[g * dim], (double)P->mass[i]);
-      MPI_CHECK(D->owner[HbsphDomainCellOf(D, &P->x[i * dim])] == rank_g, rank_g, "%dD %s round %" PetscInt_FMT ": gid %" PetscInt_FMT " lies in a cell of rank %d", (int)dim, ModeNames[mode], rnd, g, D->owner[HbsphDomainCellOf(D, &P->x[i * dim])]);
+      MPI_CHECK(owner[HbsphDomainCellOf(D, &P->x[i * dim])] == rank_g, rank_g, "%dD %s round %" PetscInt_FMT ": gid %" PetscInt_FMT " lies in a cell of rank %d", (int)dim, ModeNames[mode], rnd, g, owner[HbsphDomainCellOf(D, &P->x[i * dim])]);
       MPI_CHECK(HbsphIsFluid(P, i) == (i < P->n_fluid), rank_g, "round %" PetscInt_FMT ": not fluid first at %" PetscInt_FMT, rnd, i);
     }
     /* ghosts: exactly the expected set, with their owners' data */
     {
       PetscInt nexp, nloc = P->n_owned + P->n_ghost;
       int64_t *exp_keys, *loc_keys, *ghost_keys;
-      PetscCall(ExpectedGhosts(D, n, xe, &nexp, &exp_keys));
+      PetscCall(ExpectedGhosts(D, owner, n, xe, &nexp, &exp_keys));
       PetscCall(PetscMalloc1(nloc, &loc_keys));
       ghost_keys = loc_keys + P->n_owned;
       for (PetscInt i = 0; i < nloc; i++) {
@@ -270,6 +288,7 @@ static PetscErrorCode RunCase(MPI_Comm comm, PetscInt dim, Mode mode, HbsphParti
       PetscCall(PetscFree(loc_keys));
       PetscCall(PetscFree(exp_keys));
     }
+    PetscCall(PetscFree(owner));
   }
   {
     PetscInt64 loc[2] = {ghosts_checked, pairs_checked}, glob[2];
@@ -300,9 +319,10 @@ int main(int argc, char **argv)
   PetscCallMPI(MPI_Comm_size(comm, &size_g));
   PetscCall(HbsphLogEventsRegister());
   for (PetscInt dim = 2; dim <= 3; dim++) {
-    PetscCall(RunCase(comm, dim, MODE_PERIODIC, HBSPH_PARTITION_METIS, 1.01, 11 * (uint64_t)dim, &sum));
+    PetscCall(RunCase(comm, dim, MODE_PERIODIC, HBSPH_PARTITION_SFC, 1.01, 11 * (uint64_t)dim, &sum));
     PetscCall(RunCase(comm, dim, MODE_REFLECT, HBSPH_PARTITION_SLAB, 1.05, 11 * (uint64_t)dim + 3, &sum));
-    PetscCall(RunCase(comm, dim, MODE_CLAMP, HBSPH_PARTITION_METIS, 1.2, 11 * (uint64_t)dim + 7, &sum));
+    PetscCall(RunCase(comm, dim, MODE_CLAMP, HBSPH_PARTITION_GRAPH, 1.2, 11 * (uint64_t)dim + 7, &sum));
+    PetscCall(RunCase(comm, dim, MODE_PERIODIC, HBSPH_PARTITION_GRAPH, 1.01, 11 * (uint64_t)dim + 5, &sum));
   }
   PetscCall(MpiCheckGlobalFailures(comm, &failures));
   PetscCall(PetscPrintf(comm,

@@ -272,9 +272,9 @@ int main(int argc, char **argv)
     for (size_t c = 0; c < sizeof(geos) / sizeof(geos[0]); c++)
       for (int random = 0; random < 2; random++)
         for (int s = 0; s < 2; s++)
-          for (int pt = 0; pt < 2; pt++) {
+          for (int pt = 0; pt < 3; pt++) {
             const uint64_t seed = 1000 * (uint64_t)dim + 100 * c + 10 * (uint64_t)random + (uint64_t)s;
-            PetscCall(RunCase(comm, dim, dim == 2 ? &geos[c] : &g3[c], (PetscBool)random, s ? 1.2 : 1.0, pt ? HBSPH_PARTITION_METIS : HBSPH_PARTITION_SLAB, seed, &sum));
+            PetscCall(RunCase(comm, dim, dim == 2 ? &geos[c] : &g3[c], (PetscBool)random, s ? 1.2 : 1.0, pt == 0 ? HBSPH_PARTITION_SFC : (pt == 1 ? HBSPH_PARTITION_SLAB : HBSPH_PARTITION_GRAPH), seed, &sum));
           }
   PetscCall(MpiCheckGlobalFailures(comm, &failures));
   PetscCall(PetscPrintf(comm,

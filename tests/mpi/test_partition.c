@@ -1,15 +1,18 @@
 /* Partition balance and the repartition trigger on a non-uniform load: 80% of the particles in the
    corner [0, 1/2)^2 (25% of the unit box), 20% spread over the rest.
 
-   - METIS: after the first rebuild, max/mean owned count <= 1.1. Why 1.1: METIS_PartGraphKway's
-     default load-imbalance factor is ubvec = 1.03 (ufactor 30) on the vertex weights, which are the
-     cells' particle counts; cells hold ~10 particles on average (at most a few tens in the corner),
-     against thousands per part, so cell granularity adds well under 1% to the 3%.
-   - slab: contiguous columns along x balanced by particle count, a column going to the rank its
-     cumulative midpoint falls in; each internal cut is then within half a column of the ideal, so a
-     rank's load is within max_column (max_column / 2 on 2 ranks) of the mean:
-     imbalance <= 1 + c * max_column / mean with c = 1/2 on 2 ranks, 1 otherwise (checked, with the
-     bound printed), and <= 1.1 here.
+   - graph (PT-Scotch through MatPartitioning): after the first rebuild, max/mean owned count <= 1.1.
+     Why 1.1: PETSc's PT-Scotch interface asks for a load imbalance of 1% (MatPartitioningPTScotch-
+     SetImbalance default 0.01) on the vertex weights, the cells' particle counts; cells hold ~10
+     particles on average (a few tens in the corner) against thousands per part, so cell granularity
+     adds well under 1%: 1.1 leaves room for the strategy's own slack.
+   - sfc and slab: the cells in curve order (Morton, or x slowest) cut by the midpoint of each cell's
+     cumulative particle count; every cut is then within half a cell of the ideal, so a rank's load is
+     within max_cell (max_cell / 2 on 2 ranks, where there is one cut) of the mean:
+     imbalance <= 1 + c * max_cell / mean with c = 1/2 on 2 ranks, 1 otherwise (checked, with the
+     bound printed), and <= 1.1 here; and each rank's cells are one contiguous range of the curve.
+   - the curves against brute-force references (CheckCurves), the distributed map after every rebuild
+     against the gathered one (MpiCheckCellMap).
    - trigger (2+ ranks): move every particle (a reflection chosen so that, under the current map, the
      load would be imbalanced beyond D->imbalance_tol), rebuild, and check that D->n_partitions grew
      by one and the imbalance after the rebuild is back under the tolerance.
@@ -25,14 +28,18 @@
 
 static PetscMPIInt rank_g, size_g;
 
-/* max/mean owned count if every particle were on the owner of its cell under the current map. */
+/* max/mean owned count if every particle were on the owner of its cell under the current map (the
+   gathered map: particles may be anywhere after a move). */
 static PetscErrorCode PredictedImbalance(HbsphDomain *D, HbsphParticles *P, PetscReal *imb)
 {
-  PetscInt64 *loc, *glob, mx = 0, tot = 0;
+  PetscInt64  *loc, *glob, mx = 0, tot = 0;
+  PetscMPIInt *owner;
+  PetscInt     nbad;
 
   PetscFunctionBeginUser;
+  PetscCall(MpiCheckGatherOwners(D, &owner, &nbad));
   PetscCall(PetscCalloc2(D->size, &loc, D->size, &glob));
-  for (PetscInt i = 0; i < P->n_owned; i++) loc[D->owner[HbsphDomainCellOf(D, &P->x[i * P->dim])]]++;
+  for (PetscInt i = 0; i < P->n_owned; i++) loc[owner[HbsphDomainCellOf(D, &P->x[i * P->dim])]]++;
   PetscCallMPI(MPI_Allreduce(loc, glob, D->size, MPIU_INT64, MPI_SUM, D->comm));
   for (PetscMPIInt r = 0; r < D->size; r++) {
     mx = PetscMax(mx, glob[r]);
@@ -40,6 +47,80 @@ static PetscErrorCode PredictedImbalance(HbsphDomain *D, HbsphParticles *P, Pets
   }
   *imb = tot ? (PetscReal)mx * D->size / (PetscReal)tot : 1.0;
   PetscCall(PetscFree2(loc, glob));
+  PetscCall(PetscFree(owner));
+  PetscFunctionReturn(0);
+}
+
+/* The map after a rebuild: every cell owned once, the distributed pieces consistent (MpiCheckCellMap), and
+   for the curve partitions each rank's cells one contiguous range of curve positions, ranks in order. */
+static PetscErrorCode CheckMap(HbsphDomain *D, const char *what)
+{
+  PetscMPIInt *owner;
+  PetscInt     nbad, nfail;
+
+  PetscFunctionBeginUser;
+  PetscCall(MpiCheckGatherOwners(D, &owner, &nbad));
+  MPI_CHECK(nbad == 0, rank_g, "%s: %" PetscInt_FMT " cells not owned exactly once", what, nbad);
+  PetscCall(MpiCheckCellMap(D, owner, &nfail));
+  MPI_CHECK(nfail == 0, rank_g, "%s: %" PetscInt_FMT " failed checks of the distributed cell map", what, nfail);
+  if (D->ptype != HBSPH_PARTITION_GRAPH) {
+    PetscMPIInt *at;
+    PetscCall(PetscMalloc1(D->ncells, &at));
+    for (PetscInt c = 0; c < D->ncells; c++) at[HbsphCellCurveIndex(D, c)] = owner[c];
+    for (PetscInt s = 1; s < D->ncells; s++) MPI_CHECK(at[s] >= at[s - 1], rank_g, "%s: curve position %" PetscInt_FMT " on rank %d after one on rank %d (not contiguous in rank order)", what, s, at[s], at[s - 1]);
+    PetscCall(PetscFree(at));
+  }
+  PetscCall(PetscFree(owner));
+  PetscFunctionReturn(0);
+}
+
+/* The curves against independent references on grids of several shapes: the Morton position of a cell is
+   its rank among the grid's cells sorted by the bit-interleaved key (brute force), the slab position the
+   lexicographic index with the longest axis slowest; both are bijections onto [0, ncells). */
+static PetscErrorCode CheckCurves(MPI_Comm comm)
+{
+  const PetscInt shapes[][3] = {{7, 5, 1}, {28, 28, 1}, {13, 3, 1}, {5, 9, 6}, {4, 4, 4}, {17, 2, 3}};
+
+  PetscFunctionBeginUser;
+  for (size_t t = 0; t < sizeof(shapes) / sizeof(shapes[0]); t++) {
+    const PetscInt  dim = shapes[t][2] == 1 ? 2 : 3;
+    const PetscReal lo[3] = {0, 0, 0}, hi[3] = {(PetscReal)shapes[t][0], (PetscReal)shapes[t][1], (PetscReal)shapes[t][2]};
+    const PetscBool periodic[3] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE};
+    for (int slab = 0; slab < 2; slab++) {
+      HbsphDomain *D;
+      PetscInt64  *key;
+      PetscInt    *perm, *seen, axis = 0;
+      PetscCall(HbsphDomainCreate(comm, dim, lo, hi, periodic, 1.0, &D));
+      D->ptype = slab ? HBSPH_PARTITION_SLAB : HBSPH_PARTITION_SFC;
+      PetscCall(HbsphCellMapSetHome(D)); /* fixes the curve */
+      PetscCall(PetscMalloc3(D->ncells, &key, D->ncells, &perm, D->ncells, &seen));
+      for (PetscInt k = 1; k < dim; k++)
+        if (D->ncell[k] > D->ncell[axis]) axis = k;
+      for (PetscInt c = 0; c < D->ncells; c++) {
+        const PetscInt ic[3] = {c % D->ncell[0], (c / D->ncell[0]) % D->ncell[1], c / (D->ncell[0] * D->ncell[1])};
+        PetscInt64     z     = 0;
+        if (slab) { /* the slab axis slowest, then the others in increasing axis order */
+          z = ic[axis];
+          for (PetscInt k = 0; k < dim; k++)
+            if (k != axis) z = z * D->ncell[k] + ic[k];
+        } else
+          for (PetscInt b = 20; b >= 0; b--)
+            for (PetscInt k = dim - 1; k >= 0; k--) z = (z << 1) | ((ic[k] >> b) & 1);
+        key[c]  = z * D->ncells + c; /* distinct keys; the order is z's */
+        seen[c] = 0;
+      }
+      PetscCall(PetscSortInt64(D->ncells, key));
+      for (PetscInt s = 0; s < D->ncells; s++) perm[s] = (PetscInt)(key[s] % D->ncells);
+      for (PetscInt s = 0; s < D->ncells; s++) {
+        const PetscInt idx = HbsphCellCurveIndex(D, perm[s]);
+        MPI_CHECK(idx == s, rank_g, "%s curve on %" PetscInt_FMT "x%" PetscInt_FMT "x%" PetscInt_FMT ": cell %" PetscInt_FMT " at position %" PetscInt_FMT ", reference %" PetscInt_FMT, slab ? "slab" : "Morton", D->ncell[0], D->ncell[1], D->ncell[2], perm[s], idx, s);
+        if (idx >= 0 && idx < D->ncells) seen[idx]++;
+      }
+      for (PetscInt s = 0; s < D->ncells; s++) MPI_CHECK(seen[s] == 1, rank_g, "curve position %" PetscInt_FMT " taken %" PetscInt_FMT " times", s, seen[s]);
+      PetscCall(PetscFree3(key, perm, seen));
+      PetscCall(HbsphDomainDestroy(&D));
+    }
+  }
   PetscFunctionReturn(0);
 }
 
@@ -144,11 +225,11 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
   PetscCall(HbsphDomainRebuild(D, P));
   PetscCall(HbsphDomainImbalance(D, P, &imb));
   PetscCall(MaxColumnAndCell(D, n, xg, &maxcol, &maxcell));
-  if (ptype == HBSPH_PARTITION_METIS) {
+  if (ptype == HBSPH_PARTITION_GRAPH) {
     bound = 1.1;
     limit = 1.1;
   } else {
-    bound = 1.0 + (size_g == 2 ? 0.5 : 1.0) * maxcol / ((PetscReal)n / size_g);
+    bound = 1.0 + (size_g == 2 ? 0.5 : 1.0) * maxcell / ((PetscReal)n / size_g);
     limit = 1.1;
   }
   if (size_g == 1) bound = limit = 1.0;
@@ -158,6 +239,7 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
   MPI_CHECK(imb <= bound + 1e-12 && imb <= limit + 1e-12, rank_g, "%s partition: imbalance %.4f exceeds bound %.4f / limit %.2f", HbsphPartitionTypes[ptype], (double)imb, (double)bound, (double)limit);
   MPI_CHECK(D->n_partitions == 1, rank_g, "%" PetscInt_FMT " partitions after the first rebuild", D->n_partitions);
   PetscCall(PetscSNPrintf(what, sizeof(what), "%s initial", HbsphPartitionTypes[ptype]));
+  PetscCall(CheckMap(D, what));
   PetscCall(CheckDensity(D, P, &kern, n, xg, mass, rho, what, err_rho));
 
   /* the trigger: the first reflection that would unbalance the current map beyond the tolerance */
@@ -185,6 +267,7 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
     } else
       MPI_CHECK(D->n_partitions == 1 && imb_after == 1.0, rank_g, "1 rank: %" PetscInt_FMT " partitions, imbalance %g", D->n_partitions, (double)imb_after);
     PetscCall(PetscSNPrintf(what, sizeof(what), "%s after the move", HbsphPartitionTypes[ptype]));
+    PetscCall(CheckMap(D, what));
     PetscCall(CheckDensity(D, P, &kern, n, xg, mass, rho, what, err_rho));
     /* a second rebuild without motion must not repartition again */
     PetscCall(HbsphDomainRebuild(D, P));
@@ -211,8 +294,10 @@ int main(int argc, char **argv)
   PetscCallMPI(MPI_Comm_size(comm, &size_g));
   PetscCall(HbsphLogEventsRegister());
 
-  PetscCall(RunPartition(comm, HBSPH_PARTITION_METIS, &err_rho));
+  PetscCall(CheckCurves(comm));
+  PetscCall(RunPartition(comm, HBSPH_PARTITION_SFC, &err_rho));
   PetscCall(RunPartition(comm, HBSPH_PARTITION_SLAB, &err_rho));
+  PetscCall(RunPartition(comm, HBSPH_PARTITION_GRAPH, &err_rho));
 
   /* options */
   PetscCall(HbsphDomainCreate(comm, 2, lo, hi, periodic, 0.1, &D));

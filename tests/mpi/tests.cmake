@@ -7,9 +7,13 @@ hbsph_mpi_test(mpi_neighbours_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_neighbours.
 # Repeated migration: identity, carried data, cell ownership and the halo's (gid, image) set every round.
 hbsph_mpi_test(mpi_migration_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_migration.c 1)
 hbsph_mpi_test(mpi_migration_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_migration.c 2)
-# METIS and slab balance on a non-uniform load, the repartition trigger, rank-independent density.
+# ... on 4 (oversubscribed) ranks: several neighbour ranks and directory homes per rank.
+hbsph_mpi_test(mpi_migration_4 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_migration.c 4)
+# The curves against brute force; sfc, slab and graph balance on a non-uniform load, the repartition
+# trigger, the distributed map against the gathered one, rank-independent density.
 hbsph_mpi_test(mpi_partition_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_partition.c 1)
 hbsph_mpi_test(mpi_partition_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_partition.c 2)
+hbsph_mpi_test(mpi_partition_4 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_partition.c 4)
 # Throughput benchmark (scripts/bench_neighbours.sh), not a ctest test.
 add_executable(bench_neighbours ${CMAKE_CURRENT_SOURCE_DIR}/mpi/bench_neighbours.c)
 target_link_libraries(bench_neighbours PRIVATE hbsph_core)
