@@ -8,8 +8,13 @@
 #   SCHEMES ("explicit implicit"), OUT (results/bench_phases), EXTRA (more hbsph options, e.g. "-visc_solver picard").
 # 1e5 particles at 81 rows (1,150 columns), for the parallel efficiency at scale:
 #   LX=7.1875 MAX_STEPS=40 OUT=results/bench_phases_1e5 bash scripts/bench_phases.sh
-# Writes OUT/<scheme>_np<N>/ (the runs), OUT/<scheme>_np<N>.log_view.txt, OUT/phases.md and phases.csv.
-# Run it alone: the timings mean something only when nothing else runs on the cores.
+# 3D (the channel periodic in x and z): DIM=3 NY=21 LX=0.6 (about 1e5 particles; default lx 12 dx).
+# First this core's limits (build/tests/bench_core: flop rate, triad bandwidth, gathers, square roots,
+# OUT/core.txt); the tables then give each phase's time per step, particle-steps/s and pairs/s per core and
+# its estimated share of those limits (scripts/study_lib.py pair_costs), and the output ends with one line
+# per phase, `<phase> particle_steps_per_s_per_core <N>`, from the runs on the fewest ranks.
+# Writes OUT/<scheme>_np<N>/ (the runs), OUT/<scheme>_np<N>.log_view.txt, OUT/core.txt, OUT/phases.md and
+# phases.csv. Run it alone: the timings mean something only when nothing else runs on the cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build-study}
@@ -21,7 +26,10 @@ SCHEMES=${SCHEMES:-"explicit implicit"}
 OUT=${OUT:-results/bench_phases}
 EXTRA=${EXTRA:-}
 if [ -n "${LX:-}" ]; then EXTRA="-lx $LX $EXTRA"; fi
+if [ -n "${DIM:-}" ]; then EXTRA="-dim $DIM $EXTRA"; fi
 mkdir -p "$OUT"
+[ -x "$BUILD/tests/bench_core" ] || cmake --build "$BUILD" -j2 --target bench_core >/dev/null
+"$BUILD/tests/bench_core" > "$OUT/core.txt"
 for scheme in $SCHEMES; do
   for np in $RANKS; do
     dir="$OUT/${scheme}_np${np}"

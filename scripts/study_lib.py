@@ -166,6 +166,99 @@ def event_times(log, events, stages=None):
 
 
 # ----------------------------------------------------------------------------------------------------
+# Throughput per phase (scripts/bench_phases.sh)
+
+# Each phase: (name printed, -log_view event, the rows its pair loop runs over: all owned, fluid, wall; or
+# None for no pair loop). Event times are inclusive (a pair loop's own halo updates are in it).
+PHASES_EXPLICIT = [("neighbour_search", "NeighbourSearch", "all"), ("eos_wall", "EOSWallPressure", "wall"),
+                   ("density_gradient", "DensityGradient", "fluid"), ("continuity", "Continuity", "fluid"),
+                   ("pressure", "PressureForce", "fluid"), ("shear_rate", "ShearRateMuEff", "fluid"),
+                   ("viscous_explicit", "ViscExplicit", "fluid"), ("halo", "HaloUpdate", None)]
+PHASES_IMPLICIT = [("visc_residual", "ViscResidual", "fluid"), ("visc_matrix", "ViscMatrix", "fluid"),
+                   ("visc_solve", "ViscSolve", None)]
+# The physics pair loops of an explicit step (what the issue calls the explicit terms).
+EXPLICIT_TERMS = ["EOSWallPressure", "DensityGradient", "Continuity", "PressureForce", "ShearRateMuEff", "ViscExplicit"]
+
+# Estimated work per pair of each pair loop in dimension d, counted from the source (src/neighbours.c,
+# eos_wall.c, continuity.c, pressure.c, rheology.c, viscous.c, viscous_solver.c): floating-point
+# operations, square roots, bytes streamed (the list index, 4 B, and the cached kernel factor F, 8 B),
+# bytes read from neighbour j's fields (8 B per real) and the number of those fields (a position or a
+# velocity is one access of d reals): the indexed accesses bench_core's gather rate is measured in.
+def pair_costs(d):
+    return {
+        "neighbour_search": {"flop": 3 * d + 5, "sqrt": 1, "stream": 12, "gather_bytes": 8 * d, "gathers": 1},  # x
+        "eos_wall": {"flop": 3 * d + 12, "sqrt": 1, "stream": 12, "gather_bytes": 8 * d + 24, "gathers": 4},  # kind x p rho
+        "density_gradient": {"flop": 5 * d + 2 * d * d + 1, "sqrt": 0, "stream": 12, "gather_bytes": 8 * d + 24, "gathers": 4},  # kind x vol rho
+        "continuity": {"flop": 8 * d + 7, "sqrt": 0, "stream": 12, "gather_bytes": 24 * d + 24, "gathers": 6},  # x u vol kind rho gradrho
+        "pressure": {"flop": 3 * d + 3, "sqrt": 0, "stream": 12, "gather_bytes": 8 * d + 16, "gathers": 3},  # x mass prho2
+        "shear_rate": {"flop": 4 * d + 2 * d * d, "sqrt": 0, "stream": 12, "gather_bytes": 16 * d + 16, "gathers": 4},  # x vol kind u
+        "viscous_explicit": {"flop": 5 * d + 11, "sqrt": 0, "stream": 12, "gather_bytes": 16 * d + 32, "gathers": 6},  # x kind mu mass rho u
+        "visc_residual": {"flop": 9 * d + 11 + 2 * d * d, "sqrt": 0, "stream": 24, "gather_bytes": 32 * d + 48, "gathers": 10},  # shear rate + viscous term
+        "visc_matrix": {"flop": 2 * d + 13, "sqrt": 0, "stream": 12 + 8 * d, "gather_bytes": 8 * d + 40, "gathers": 6},
+    }
+
+
+_CORE = re.compile(r"^core (\w+) ([\d.eE+-]+)")
+
+
+def parse_core_limits(text):
+    """bench_core's lines 'core <name> <value> <unit>' as {name: value}."""
+    out = {}
+    for line in text.splitlines():
+        m = _CORE.match(line.strip())
+        if m:
+            out[m.group(1)] = float(m.group(2))
+    return out
+
+
+def phase_throughput(summary, log, core=None, stage="TimeLoop"):
+    """Per phase of one run: time per step, particle-steps per second per core (n_total steps / (phase
+    time x ranks): the rate the whole step would have if it were only this phase), pairs per second per
+    core, and, with the core's limits, the estimated share of peak flop rate, of DRAM bandwidth and of the
+    gather rate (pair_costs). Event times are the TimeLoop stage's maxima over ranks. Returns a list of
+    dicts, the explicit terms' sum and the whole step last."""
+    steps, ranks, n = summary["steps"], summary["ranks"], summary["n_total"]
+    pairs_all = summary.get("neighbour_pairs") or 0
+    pairs_fluid = summary.get("fluid_neighbour_pairs") or 0
+    rows_pairs = {"all": pairs_all, "fluid": pairs_fluid, "wall": pairs_all - pairs_fluid, None: 0}
+    costs = pair_costs(summary["dim"])
+    evs = log["events"].get(stage, {}) if log else {}
+    out = []
+    for name, ev, rows in PHASES_EXPLICIT + PHASES_IMPLICIT:
+        if ev not in evs or evs[ev]["time"] <= 0 or steps <= 0:
+            continue
+        t, calls = evs[ev]["time"], evs[ev]["count"]
+        r = {"phase": name, "event": ev, "time": t, "calls": calls, "ms_per_step": 1e3 * t / steps,
+             "particle_steps_per_s_per_core": n * steps / (t * ranks)}
+        if rows is not None and rows_pairs[rows] > 0:
+            # neighbour_search counts list builds and kernel updates; the other loops one pass per call
+            passes = steps if name == "neighbour_search" else calls
+            pps = rows_pairs[rows] * passes / (t * ranks)
+            r["pairs_per_s_per_core"] = pps
+            c = costs.get(name)
+            if c and core:
+                if core.get("flops_per_s"):
+                    r["flop_share"] = pps * c["flop"] / core["flops_per_s"]
+                if core.get("triad_dram_bytes_per_s"):  # as if every byte came from memory: an upper bound
+                    r["stream_share"] = pps * (c["stream"] + c["gather_bytes"]) / core["triad_dram_bytes_per_s"]
+                if core.get("gathers_per_s"):
+                    r["gather_share"] = pps * c["gathers"] / core["gathers_per_s"]
+                if core.get("sqrt_per_s") and c["sqrt"]:
+                    r["sqrt_share"] = pps * c["sqrt"] / core["sqrt_per_s"]
+        out.append(r)
+    terms = sum(evs[e]["time"] for e in EXPLICIT_TERMS if e in evs)
+    if terms > 0 and summary.get("viscous_scheme") == "explicit":
+        out.append({"phase": "explicit_terms", "event": "+".join(EXPLICIT_TERMS), "time": terms, "calls": steps,
+                    "ms_per_step": 1e3 * terms / steps, "particle_steps_per_s_per_core": n * steps / (terms * ranks)})
+    pss = summary.get("particle_steps_per_second")
+    if pss:
+        out.append({"phase": f"{summary.get('viscous_scheme', '')}_step", "event": "time loop", "time": summary.get("wall_seconds"),
+                    "calls": steps, "ms_per_step": 1e3 * summary["wall_seconds"] / steps if summary.get("wall_seconds") else None,
+                    "particle_steps_per_s_per_core": pss / ranks})
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------
 # The exact steady profile (PHYSICS.md, "The benchmark")
 
 

@@ -89,8 +89,24 @@ def main(d):
     md += [md_table(head, summary_rows), "", "Parallel efficiency T1 / (N TN) of the time loop:", "",
            md_table(["scheme", "N", "T1 (s)", "TN (s)", "speed-up", "efficiency"], eff_rows), "",
            "Time by phase (percent of the run's total time):", "", md_table(head, ev_rows), "", NOTE]
+    core = None
+    core_file = os.path.join(d, "core.txt")
+    if os.path.exists(core_file):
+        with open(core_file) as fc:
+            core = L.parse_core_limits(fc.read())
+    tp_rows, final = throughput_rows(runs, cols, core)
+    if core:
+        md += ["", "This core's limits (`build/tests/bench_core`, best of 5, this build's flags): "
+               + ", ".join(f"{k} {v:.3g}" for k, v in core.items()), ""]
+    md += ["", "Throughput per phase (TimeLoop stage; particle-steps/s per core = n_total x steps / (phase time x ranks), "
+           "the rate of a step made of this phase alone; shares of this core's limits from the per-pair estimates "
+           "of study_lib.pair_costs: flop rate, DRAM stream, gathers, square roots):", "",
+           md_table(["run", "phase", "ms/step", "particle-steps/s/core", "pairs/s/core", "flop", "stream", "gather", "sqrt"], tp_rows)]
     text = "\n".join(md)
     print(text)
+    # The last lines: one figure per phase, from the run on the fewest ranks of each scheme.
+    for line in final:
+        print(line)
     with open(os.path.join(d, "phases.md"), "w") as fo:
         fo.write(text + "\n")
     with open(os.path.join(d, "phases.csv"), "w") as fo:
@@ -101,6 +117,23 @@ def main(d):
                 for e, t in L.event_times(lg, EVENTS).items():
                     fo.write(f"{c[0]},{c[1]},{e},{t:.6g},{lg['total_time']}\n")
     return 0
+
+
+def throughput_rows(runs, cols, core):
+    f = L.fmt
+    rows, final, done = [], [], set()
+    for c in sorted(cols, key=lambda c: (c[1], c[0])):
+        s, lg = runs[c]
+        if not s or not lg:
+            continue
+        for r in L.phase_throughput(s, lg, core):
+            rows.append([f"{c[0]} np={c[1]}", r["phase"], f(r["ms_per_step"], ".3g"), f(r["particle_steps_per_s_per_core"], ".3g"),
+                         f(r.get("pairs_per_s_per_core"), ".3g"), f(r.get("flop_share"), ".1%"), f(r.get("stream_share"), ".1%"),
+                         f(r.get("gather_share"), ".1%"), f(r.get("sqrt_share"), ".1%")])
+            if r["phase"] not in done:
+                done.add(r["phase"])
+                final.append(f"{r['phase']} particle_steps_per_s_per_core {r['particle_steps_per_s_per_core']:.4g}")
+    return rows, final
 
 
 def md_table(header, rows):

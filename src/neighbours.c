@@ -164,3 +164,12 @@ PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphPartic
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }
+
+PetscErrorCode HbsphNeighboursCountPairs(const HbsphNeighbours *N, const HbsphParticles *P, MPI_Comm comm, PetscInt64 pairs[2])
+{
+  PetscInt64 loc[2] = {N->offset ? N->offset[N->n] : 0, N->offset ? N->offset[PetscMin(P->n_fluid, N->n)] : 0};
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Allreduce(loc, pairs, 2, MPIU_INT64, MPI_SUM, comm));
+  PetscFunctionReturn(0);
+}

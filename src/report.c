@@ -276,6 +276,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   struct _n_HbsphSummary summary = {NULL, 0, 0};
   HbsphSummary         S = &summary;
   PetscReal            ke, umax, unyielded, mem_estimate, mem_peak;
+  PetscInt64           pairs[2];
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_IO));
@@ -283,6 +284,8 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(PetscTime(&now));
   now -= sim->wall_start;
   PetscCall(MPIU_Allreduce(&now, &wall, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
+  /* neighbour-list entries (all owned rows; fluid rows), for the benchmarks' pairs per second */
+  PetscCall(HbsphNeighboursCountPairs(sim->N, sim->P, sim->comm, pairs));
   PetscCall(HbsphSimComputeError(sim, &sim->err_l2, &sim->err_linf));
   PetscCall(HbsphSimComputeIntegrals(sim, &ke, &umax, &unyielded));
   PetscCall(WriteProfile(sim));
@@ -326,6 +329,8 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddReal(S, "snes_per_step", sim->solves ? (PetscReal)sim->snes_its / sim->solves : 0.0));
   PetscCall(HbsphSummaryAddReal(S, "ksp_per_step", sim->solves ? (PetscReal)sim->ksp_its / sim->solves : 0.0));
   PetscCall(HbsphSummaryAddInt(S, "rebuilds", sim->D->n_rebuilds));
+  PetscCall(HbsphSummaryAddInt(S, "neighbour_pairs", pairs[0]));
+  PetscCall(HbsphSummaryAddInt(S, "fluid_neighbour_pairs", pairs[1]));
   PetscCall(HbsphSummaryAddInt(S, "repartitions", sim->D->n_partitions));
   PetscCall(HbsphSummaryAddReal(S, "memory_estimate_bytes", mem_estimate)); /* the preflight's estimate (src/preflight.c) */
   PetscCall(HbsphSummaryAddReal(S, "memory_peak_bytes", mem_peak));         /* peak resident memory, summed over ranks */

@@ -19,4 +19,6 @@ typedef struct {
 PetscErrorCode HbsphNeighboursCreate(PetscReal reach, HbsphNeighbours **N);
 PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N);
 PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P);
+/* Global neighbour-list entries: pairs[0] over all owned rows, pairs[1] over the fluid rows (collective). */
+PetscErrorCode HbsphNeighboursCountPairs(const HbsphNeighbours *N, const HbsphParticles *P, MPI_Comm comm, PetscInt64 pairs[2]);
 PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel);

@@ -26,3 +26,6 @@ hbsph_mpi_test(mpi_terms_morris_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2
 # ... with moving walls (every wall particle sliding along x): the walls' velocities enter the residual and,
 # through the Picard iteration's right-hand side, nothing of the matrix; momentum balance and A u - W b - g = F
 hbsph_mpi_test(mpi_terms_moving_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -test_moving_walls -wall_velocity morris)
+# This core's limits (flop/s, triad bandwidth, gathers, square roots) for scripts/bench_phases.sh; not a test.
+add_executable(bench_core ${CMAKE_CURRENT_SOURCE_DIR}/mpi/bench_core.c)
+target_link_libraries(bench_core PRIVATE hbsph_core)

@@ -326,6 +326,32 @@ class Fitting(unittest.TestCase):
         self.assertAlmostEqual(extra[0]["explicit_wall"], 200.0, delta=1e-6)
         self.assertAlmostEqual(extra[0]["ratio"], 100.0, delta=1e-6)
 
+    def test_core_limits(self):
+        txt = "noise\ncore flops_per_s 1.5e+10 flop/s (x)\ncore gathers_per_s 8e8 1/s\n"
+        self.assertEqual(L.parse_core_limits(txt), {"flops_per_s": 1.5e10, "gathers_per_s": 8e8})
+
+    def test_phase_throughput(self):
+        # 1000 particles, 10 steps, 2 ranks; Continuity takes 0.5 s for 10 calls over 20000 fluid pairs:
+        # particle-steps/s/core = 1000 * 10 / (0.5 * 2) = 1e4, pairs/s/core = 20000 * 10 / (0.5 * 2) = 2e5,
+        # and with the 2D cost of continuity (8 d + 7 = 23 flop, 6 gathers) against 1e7 flop/s and 1e6
+        # gathers/s: shares 2e5 * 23 / 1e7 = 0.46 and 2e5 * 6 / 1e6 = 1.2.
+        s = {"steps": 10, "ranks": 2, "n_total": 1000, "dim": 2, "neighbour_pairs": 25000, "fluid_neighbour_pairs": 20000,
+             "viscous_scheme": "explicit", "particle_steps_per_second": 5000.0, "wall_seconds": 2.0}
+        ev = {"Continuity": {"count": 10, "time": 0.5}, "PressureForce": {"count": 10, "time": 0.25},
+              "NeighbourSearch": {"count": 12, "time": 1.0}}
+        log = {"events": {"TimeLoop": ev, "Setup": {"Continuity": {"count": 1, "time": 9.0}}}}
+        rows = {r["phase"]: r for r in L.phase_throughput(s, log, {"flops_per_s": 1e7, "gathers_per_s": 1e6})}
+        c = rows["continuity"]
+        self.assertAlmostEqual(c["particle_steps_per_s_per_core"], 1e4, delta=1e-9)
+        self.assertAlmostEqual(c["pairs_per_s_per_core"], 2e5, delta=1e-6)
+        self.assertAlmostEqual(c["flop_share"], 0.46, delta=1e-12)
+        self.assertAlmostEqual(c["gather_share"], 1.2, delta=1e-12)
+        # the kernel update runs over all 25000 pairs once per step
+        self.assertAlmostEqual(rows["neighbour_search"]["pairs_per_s_per_core"], 25000 * 10 / 2.0, delta=1e-6)
+        # explicit terms: continuity + pressure = 0.75 s; the whole step: 5000 / 2 ranks
+        self.assertAlmostEqual(rows["explicit_terms"]["particle_steps_per_s_per_core"], 1000 * 10 / (0.75 * 2), delta=1e-9)
+        self.assertAlmostEqual(rows["explicit_step"]["particle_steps_per_s_per_core"], 2500.0, delta=1e-12)
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=1)
