@@ -19,6 +19,8 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 find_library(MATH_LIBRARY m REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# sqrt() need not set errno: the pair loops' square roots compile to one instruction (no result changes).
+add_compile_options(-fno-math-errno)
 if(HBSPH_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -40,22 +40,36 @@ static PetscBool Invert(PetscInt d, const PetscReal *M, PetscReal *Minv)
   return PETSC_TRUE;
 }
 
+/* The pair loops below run over each row's pairs within the support (HbsphNeighbours act[]), with the
+   row's own data and the arrays in restrict locals (nothing a store could alias is reloaded per pair),
+   and without per-pair branches: a fluid-only sum multiplies the neighbour's volume by its fluid mask
+   (1 or 0), which leaves every fluid pair's product bitwise as it was and adds an exact zero for a wall. */
+static inline PetscReal FluidMask(PetscReal kind)
+{
+  return kind == (PetscReal)HBSPH_KIND_FLUID ? 1.0 : 0.0;
+}
+
 HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim)
 {
-  HbsphParticles *P = sim->P;
+  const HbsphParticles *P = sim->P;
+  const PetscReal *restrict x = P->x, *restrict rho = P->rho, *restrict vol = P->vol, *restrict kind = P->kind, *restrict F = sim->N->F;
+  const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
+  PetscReal *restrict gradrho = P->gradrho;
+  const PetscInt      nf      = P->n_fluid;
 
-  for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal M[9] = {0}, Minv[9], g[HBSPH_MAX_DIM] = {0, 0, 0};
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      if (!HbsphIsFluid(P, j)) continue;
-      PetscReal rji[HBSPH_MAX_DIM];
-      (void)HbsphPairSeparation(d, &P->x[j * d], &P->x[i * d], rji);
-      const PetscReal F = sim->N->F[q], Vj = P->vol[j];
+  for (PetscInt i = 0; i < nf; i++) {
+    PetscReal       M[9] = {0}, Minv[9], g[HBSPH_MAX_DIM] = {0, 0, 0}, xi[HBSPH_MAX_DIM];
+    const PetscReal rhoi = rho[i];
+    for (PetscInt k = 0; k < d; k++) xi[k] = x[i * d + k];
+    for (PetscInt q = offset[i]; q < act[i]; q++) {
+      const PetscInt j = idx[q];
+      PetscReal      rji[HBSPH_MAX_DIM];
+      for (PetscInt k = 0; k < d; k++) rji[k] = x[j * d + k] - xi[k];
+      const PetscReal Fq = F[q], Vj = vol[j] * FluidMask(kind[j]), drho = rho[j] - rhoi;
       /* grad_i W_ij = F r_ij = -F r_ji */
       for (PetscInt a = 0; a < d; a++) {
-        const PetscReal gw = -F * rji[a] * Vj;
-        g[a] += (P->rho[j] - P->rho[i]) * gw;
+        const PetscReal gw = -Fq * rji[a] * Vj;
+        g[a] += drho * gw;
         for (PetscInt b = 0; b < d; b++) M[a * d + b] += gw * rji[b];
       }
     }
@@ -63,10 +77,10 @@ HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim)
       for (PetscInt a = 0; a < d; a++) {
         PetscReal s = 0.0;
         for (PetscInt b = 0; b < d; b++) s += Minv[a * d + b] * g[b];
-        P->gradrho[i * d + a] = s;
+        gradrho[i * d + a] = s;
       }
     } else
-      for (PetscInt a = 0; a < d; a++) P->gradrho[i * d + a] = 0.0;
+      for (PetscInt a = 0; a < d; a++) gradrho[i * d + a] = 0.0;
   }
 }
 
@@ -82,33 +96,41 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
-HBSPH_INLINE void ContinuityLoop(const PetscInt d, HbsphSim sim, const PetscReal *u)
+HBSPH_INLINE void ContinuityLoop(const PetscInt d, const PetscBool delta_sph, HbsphSim sim, const PetscReal *u_)
 {
-  HbsphParticles *P    = sim->P;
-  const PetscReal coef = sim->delta * sim->h * sim->eos.c0;
+  const HbsphParticles *P = sim->P;
+  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict rho = P->rho, *restrict vol = P->vol, *restrict kind = P->kind, *restrict gradrho = P->gradrho, *restrict wnormal = P->wnormal, *restrict F = sim->N->F;
+  const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
+  PetscReal *restrict drho = P->drho;
+  const PetscReal     coef = sim->delta * sim->h * sim->eos.c0;
+  const PetscInt      nf   = P->n_fluid;
 
-  for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal div = 0.0, Di = 0.0;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM], du = 0.0;
-      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
-      const PetscReal F = sim->N->F[q], Vj = P->vol[j];
-      const PetscBool fluid = HbsphIsFluid(P, j);
-      if (fluid)
-        for (PetscInt k = 0; k < d; k++) du += (u[j * d + k] - u[i * d + k]) * F * rij[k];
-      else {
-        const PetscReal *n = &P->wnormal[j * d], un = HbsphDot(d, &u[j * d], n);
-        for (PetscInt k = 0; k < d; k++) du += (un * n[k] - u[i * d + k]) * F * rij[k];
-      }
+  for (PetscInt i = 0; i < nf; i++) {
+    PetscReal       div = 0.0, Di = 0.0, xi[HBSPH_MAX_DIM], ui[HBSPH_MAX_DIM], gi[HBSPH_MAX_DIM];
+    const PetscReal rhoi = rho[i];
+    for (PetscInt k = 0; k < d; k++) {
+      xi[k] = x[i * d + k];
+      ui[k] = u[i * d + k];
+      gi[k] = gradrho[i * d + k];
+    }
+    for (PetscInt q = offset[i]; q < act[i]; q++) {
+      const PetscInt j = idx[q];
+      PetscReal      rij[HBSPH_MAX_DIM], du = 0.0, un = 0.0;
+      for (PetscInt k = 0; k < d; k++) rij[k] = xi[k] - x[j * d + k]; /* F(r) is cached per pair */
+      const PetscReal Fq = F[q], Vj = vol[j];
+      const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID);
+      /* the velocity j shows: its own (fluid) or the normal part of its prescribed one, (U_j . n_j) n_j (wall),
+         selected, not branched on; HbsphDot's order */
+      for (PetscInt k = 0; k < d; k++) un += u[j * d + k] * wnormal[j * d + k];
+      for (PetscInt k = 0; k < d; k++) du += ((fluid ? u[j * d + k] : un * wnormal[j * d + k]) - ui[k]) * Fq * rij[k];
       div += du * Vj;
-      if (sim->terms.delta_sph && fluid) {
-        PetscReal psi = P->rho[j] - P->rho[i];
-        for (PetscInt k = 0; k < d; k++) psi -= 0.5 * (P->gradrho[i * d + k] + P->gradrho[j * d + k]) * (-rij[k]);
-        Di += 2.0 * psi * (-F) * Vj; /* (r_ji . grad_i W_ij) / r^2 = -F */
+      if (delta_sph) { /* over fluid neighbours: the wall's volume masked to zero */
+        PetscReal psi = rho[j] - rhoi;
+        for (PetscInt k = 0; k < d; k++) psi -= 0.5 * (gi[k] + gradrho[j * d + k]) * (-rij[k]);
+        Di += 2.0 * psi * (-Fq) * (Vj * FluidMask(kind[j])); /* (r_ji . grad_i W_ij) / r^2 = -F */
       }
     }
-    P->drho[i] = -P->rho[i] * div + coef * Di;
+    drho[i] = -rhoi * div + coef * Di;
   }
 }
 
@@ -116,7 +138,8 @@ PetscErrorCode HbsphComputeContinuity(HbsphSim sim, const PetscReal *u)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
-  HBSPH_DIM_DISPATCH(sim->P->dim, ContinuityLoop, sim, u);
+  if (sim->terms.delta_sph) HBSPH_DIM_DISPATCH(sim->P->dim, ContinuityLoop, PETSC_TRUE, sim, u);
+  else HBSPH_DIM_DISPATCH(sim->P->dim, ContinuityLoop, PETSC_FALSE, sim, u);
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_CONTINUITY, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

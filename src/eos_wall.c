@@ -16,7 +16,7 @@ PetscErrorCode HbsphComputePressure(HbsphSim sim)
   if (sim->terms.walls) {
     for (PetscInt w = P->n_fluid; w < P->n_owned; w++) {
       PetscReal sw = 0.0, sp = 0.0, srr[HBSPH_MAX_DIM] = {0, 0, 0};
-      for (PetscInt q = sim->N->offset[w]; q < sim->N->offset[w + 1]; q++) {
+      for (PetscInt q = sim->N->offset[w]; q < sim->N->act[w]; q++) { /* the pairs within the support */
         const PetscInt f = sim->N->idx[q];
         if (!HbsphIsFluid(P, f)) continue;
         PetscReal       rwf[HBSPH_MAX_DIM];

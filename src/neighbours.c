@@ -17,6 +17,8 @@ PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N)
   PetscCall(PetscFree((*N)->offset));
   PetscCall(PetscFree((*N)->idx));
   PetscCall(PetscFree((*N)->F));
+  PetscCall(PetscFree((*N)->act));
+  PetscCall(PetscFree((*N)->scratch));
   PetscCall(PetscFree((*N)->cell_start));
   PetscCall(PetscFree((*N)->cell_particles));
   PetscCall(PetscFree(*N));
@@ -79,7 +81,9 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
   /* Rows for owned particles, in index order; columns in cell order. */
   if (P->n_owned + 1 > N->n + 1 || !N->offset) {
     PetscCall(PetscFree(N->offset));
+    PetscCall(PetscFree(N->act));
     PetscCall(PetscMalloc1(P->n_owned + 1, &N->offset));
+    PetscCall(PetscMalloc1(P->n_owned + 1, &N->act));
   }
   N->n         = P->n_owned;
   N->offset[0] = 0;
@@ -116,6 +120,7 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
       }
     }
     N->offset[i + 1] = cnt;
+    N->act[i]        = cnt; /* until UpdateKernel partitions the row */
   }
   PetscCall(PetscFree(cellof));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
@@ -124,27 +129,42 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
 
 /* F(r_ij) for every pair at the current positions: positions change once per step, while the pair loops
    (density gradient, continuity, pressure, shear rate, viscous term, every residual of the implicit
-   solve) run many times, so the square root and the kernel polynomial are evaluated once per step. */
+   solve) run many times, so the square root and the kernel polynomial are evaluated once per step. Each
+   row is partitioned at the same time, pairs within the support first (act[i]), branch-free: every pair
+   is written to both places and the counters advance by the test's outcome. */
 HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel)
 {
   /* HbsphKernelF without its branch (1 - q/2 clipped at 0 beyond the support) and with the constants and
      pointers in locals: the stores to F could otherwise alias them and force reloads every pair */
   const PetscReal *restrict x      = P->x;
-  const PetscInt *restrict  idx    = N->idx;
+  PetscInt *restrict        idx    = N->idx;
   const PetscInt *restrict  offset = N->offset;
   PetscReal *restrict       F      = N->F;
+  PetscInt *restrict        act    = N->act;
+  PetscInt *restrict        out    = N->scratch;
   const PetscReal           half_invh = 0.5 / kernel->h, c = -5.0 * kernel->alpha / (kernel->h * kernel->h);
   const PetscInt            n         = N->n;
 
   for (PetscInt i = 0; i < n; i++) {
-    PetscReal xi[HBSPH_MAX_DIM];
+    PetscReal      xi[HBSPH_MAX_DIM];
+    const PetscInt start = offset[i], end = offset[i + 1];
+    PetscInt       w     = start; /* pairs within the support so far; q - w outside */
     for (PetscInt k = 0; k < d; k++) xi[k] = x[i * d + k];
-    for (PetscInt q = offset[i]; q < offset[i + 1]; q++) {
-      const PetscReal *xj = &x[idx[q] * d];
+    for (PetscInt q = start; q < end; q++) {
+      const PetscInt   j  = idx[q];
+      const PetscReal *xj = &x[j * d];
       PetscReal        r2 = 0.0;
       for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
       const PetscReal t = PetscMax(1.0 - half_invh * PetscSqrtReal(r2), 0.0);
-      F[q] = c * t * t * t;
+      idx[w]     = j; /* w <= q: this slot has been read */
+      F[w]       = c * t * t * t;
+      out[q - w] = j;
+      w += t > 0.0;
+    }
+    act[i] = w;
+    for (PetscInt k = 0; k < end - w; k++) {
+      idx[w + k] = out[k];
+      F[w + k]   = c * 0.0; /* as computed: -0 */
     }
   }
 }
@@ -152,6 +172,7 @@ HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const H
 PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel)
 {
   const PetscInt npairs = N->offset[N->n];
+  PetscInt       maxrow = 0;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));
@@ -159,6 +180,12 @@ PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphPartic
     PetscCall(PetscFree(N->F));
     N->capF = PetscMax(npairs, N->capacity);
     PetscCall(PetscMalloc1(N->capF, &N->F));
+  }
+  for (PetscInt i = 0; i < N->n; i++) maxrow = PetscMax(maxrow, N->offset[i + 1] - N->offset[i]);
+  if (maxrow + 1 > N->capscratch) {
+    PetscCall(PetscFree(N->scratch));
+    N->capscratch = 2 * (maxrow + 1);
+    PetscCall(PetscMalloc1(N->capscratch, &N->scratch));
   }
   HBSPH_DIM_DISPATCH(P->dim, UpdateKernelLoop, N, P, kernel);
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_NEIGHBOURS, 0, 0, 0, 0));

@@ -2,26 +2,32 @@
    over fluid and wall neighbours, plus the body force; stored in P->acc for owned fluid particles. */
 #include <hbsph/hbsph.h>
 
+/* Over each row's pairs within the support, row data and arrays in restrict locals (see continuity.c). */
 HBSPH_INLINE void PressureLoop(const PetscInt d, HbsphSim sim)
 {
-  HbsphParticles *P = sim->P;
+  const HbsphParticles *P = sim->P;
+  const PetscReal *restrict x = P->x, *restrict mass = P->mass, *restrict prho2 = P->prho2, *restrict F = sim->N->F;
+  const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
+  PetscReal *restrict acc = P->acc;
+  const PetscInt      nf  = P->n_fluid;
+  const PetscBool     pressure = sim->terms.pressure, body = sim->terms.body_force;
 
-  for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0};
-    if (sim->terms.pressure) {
-      const PetscReal pi = P->prho2[i];
-      for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-        const PetscInt j = sim->N->idx[q];
+  for (PetscInt i = 0; i < nf; i++) {
+    PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0}, xi[HBSPH_MAX_DIM];
+    for (PetscInt k = 0; k < d; k++) xi[k] = x[i * d + k];
+    if (pressure) {
+      const PetscReal pi = prho2[i];
+      for (PetscInt q = offset[i]; q < act[i]; q++) {
+        const PetscInt j = idx[q];
         PetscReal      rij[HBSPH_MAX_DIM];
-        (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
-        const PetscReal F = sim->N->F[q];
-        const PetscReal s = -P->mass[j] * (pi + P->prho2[j]) * F;
+        for (PetscInt k = 0; k < d; k++) rij[k] = xi[k] - x[j * d + k]; /* F(r) is cached per pair */
+        const PetscReal s = -mass[j] * (pi + prho2[j]) * F[q];
         for (PetscInt k = 0; k < d; k++) a[k] += s * rij[k];
       }
     }
-    if (sim->terms.body_force)
+    if (body)
       for (PetscInt k = 0; k < d; k++) a[k] += sim->body[k];
-    for (PetscInt k = 0; k < d; k++) P->acc[i * d + k] = a[k];
+    for (PetscInt k = 0; k < d; k++) acc[i * d + k] = a[k];
   }
 }
 

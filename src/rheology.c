@@ -26,23 +26,34 @@ PetscErrorCode HbsphRheologyFinalizePackage(void)
   PetscFunctionReturn(0);
 }
 
-/* The velocity gradient, shear rate and viscosity of the owned fluid particles (d fixed by the dispatch). */
-HBSPH_INLINE void ShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *Gout)
+/* The velocity gradient, shear rate and viscosity of the owned fluid particles (d and the wall velocity
+   fixed by the dispatch), over each row's pairs within the support, without per-pair branches: the
+   velocity difference is -w_j (u_i - u_j) with w_j = 1 for a fluid neighbour and beta for a wall (1 at
+   rest or moving, HbsphWallBeta with -wall_velocity morris), which is bitwise u_j - u_i and
+   -beta (u_i - U_j). */
+HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphSim sim, const PetscReal *u_, PetscReal *Gout)
 {
   HbsphParticles *P = sim->P;
+  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict vol = P->vol, *restrict kind = P->kind, *restrict F = sim->N->F, *restrict wdist = P->wdist;
+  const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
+  const PetscInt      nf   = P->n_fluid;
+  const PetscReal     bmax = sim->wall_beta_max;
 
-  for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal G[9] = {0}, dmu;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
+  for (PetscInt i = 0; i < nf; i++) {
+    PetscReal G[9] = {0}, dmu, xi[HBSPH_MAX_DIM], ui[HBSPH_MAX_DIM];
+    for (PetscInt k = 0; k < d; k++) {
+      xi[k] = x[i * d + k];
+      ui[k] = u[i * d + k];
+    }
+    for (PetscInt q = offset[i]; q < act[i]; q++) {
+      const PetscInt j = idx[q];
       PetscReal      rij[HBSPH_MAX_DIM];
-      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
-      const PetscReal F = sim->N->F[q], Vj = P->vol[j];
-      if (F == 0.0) continue;
-      const PetscBool fluid = HbsphIsFluid(P, j);
-      const PetscReal wb    = fluid ? 0.0 : HbsphWallBeta(sim, i, j); /* wall: u_j - u_i = -beta (u_i - U_j) */
+      for (PetscInt k = 0; k < d; k++) rij[k] = xi[k] - x[j * d + k]; /* F(r) is cached per pair */
+      const PetscReal Fq = F[q], Vj = vol[j];
+      const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID);
+      const PetscReal wj    = (fluid || !morris) ? 1.0 : HbsphMorrisBeta(wdist[i], wdist[j], bmax);
       for (PetscInt a = 0; a < d; a++) {
-        const PetscReal dua = (fluid ? u[j * d + a] - u[i * d + a] : -wb * (u[i * d + a] - u[j * d + a])) * Vj * F;
+        const PetscReal dua = -wj * (ui[a] - u[j * d + a]) * Vj * Fq;
         for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
       }
     }
@@ -63,15 +74,16 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
-  HBSPH_DIM_DISPATCH(d, ShearRateLoop, sim, u, Gout);
+  if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, sim, u, Gout);
+  else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, sim, u, Gout);
   PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
   if (sim->terms.walls && sim->wall_visc == HBSPH_WALL_VISC_SHEPARD) {
     /* Walls: the kernel-weighted (Shepard) average of the fluid viscosity within their support. */
     for (PetscInt w = P->n_fluid; w < P->n_owned; w++) {
       PetscReal sw = 0.0, smu = 0.0, rwf[HBSPH_MAX_DIM];
-      for (PetscInt q = sim->N->offset[w]; q < sim->N->offset[w + 1]; q++) {
+      for (PetscInt q = sim->N->offset[w]; q < sim->N->act[w]; q++) { /* the pairs within the support */
         const PetscInt f = sim->N->idx[q];
-        if (!HbsphIsFluid(P, f) || sim->N->F[q] == 0.0) continue;
+        if (!HbsphIsFluid(P, f)) continue;
         const PetscReal W = HbsphKernelW(&sim->kernel, PetscSqrtReal(HbsphPairSeparation(d, &P->x[w * d], &P->x[f * d], rwf)));
         sw += W;
         smu += W * P->mu[f];

@@ -1,6 +1,10 @@
 /* Cell-linked-list neighbour search: for every owned particle, its neighbours (owned and ghost)
    within `reach` (support + Verlet skin), as a CSR list. Separation vectors are plain differences,
-   since ghosts carry their periodic shift in their positions. */
+   since ghosts carry their periodic shift in their positions. Every step HbsphNeighboursUpdateKernel
+   caches F(r) per pair and moves each row's pairs within the support to its front, keeping their order
+   (a stable partition), so the pair loops run over [offset[i], act[i]) only: the skin pairs contribute
+   exact zeros, so the sums are those over the whole row (up to the order of pairs that entered the
+   support since the last build). */
 #pragma once
 #include <hbsph/particles.h>
 
@@ -11,6 +15,9 @@ typedef struct {
   PetscInt  capacity; /* of idx */
   PetscReal *F;       /* per pair: the kernel factor F(r_ij) = (dW/dr)/r at the current positions */
   PetscInt  capF;
+  PetscInt *act;      /* n: row i's pairs within the kernel support are [offset[i], act[i]) (F != 0), the
+                         others (the Verlet skin, F = 0) follow up to offset[i + 1]: set by UpdateKernel */
+  PetscInt *scratch, capscratch;
   PetscReal reach;
   /* binning scratch */
   PetscInt *cell_start, *cell_particles, ncap_cells, npart_cap;
