@@ -12,7 +12,8 @@
      imbalance <= 1 + c * max_cell / mean with c = 1/2 on 2 ranks, 1 otherwise (checked, with the
      bound printed), and <= 1.1 here; and each rank's cells are one contiguous range of the curve.
    - the curves against brute-force references (CheckCurves), the distributed map after every rebuild
-     against the gathered one (MpiCheckCellMap).
+     against the gathered one (MpiCheckCellMap), and the checkpoint's owner Vec read back into a fresh
+     domain giving the same map, entry for entry (CheckOwnerVecRoundTrip).
    - trigger (2+ ranks): move every particle (a reflection chosen so that, under the current map, the
      load would be imbalanced beyond D->imbalance_tol), rebuild, and check that D->n_partitions grew
      by one and the imbalance after the rebuild is back under the tolerance.
@@ -70,6 +71,43 @@ static PetscErrorCode CheckMap(HbsphDomain *D, const char *what)
     for (PetscInt s = 1; s < D->ncells; s++) MPI_CHECK(at[s] >= at[s - 1], rank_g, "%s: curve position %" PetscInt_FMT " on rank %d after one on rank %d (not contiguous in rank order)", what, s, at[s], at[s - 1]);
     PetscCall(PetscFree(at));
   }
+  PetscCall(PetscFree(owner));
+  PetscFunctionReturn(0);
+}
+
+/* The checkpoint's cell map: the owner Vec (cell-id order) read into a fresh domain gives the same own
+   cells, ring, ghost targets and directory as the domain it came from, and its values are the gathered
+   map's. */
+static PetscErrorCode CheckOwnerVecRoundTrip(HbsphDomain *D, const char *what)
+{
+  HbsphDomain       *E;
+  Vec                v;
+  PetscMPIInt       *owner;
+  PetscInt           nbad, rstart, rend, bad = 0;
+  const PetscScalar *a;
+
+  PetscFunctionBeginUser;
+  PetscCall(MpiCheckGatherOwners(D, &owner, &nbad));
+  PetscCall(HbsphCellMapGetOwnerVec(D, &v));
+  PetscCall(VecGetOwnershipRange(v, &rstart, &rend));
+  PetscCall(VecGetArrayRead(v, &a));
+  for (PetscInt c = rstart; c < rend; c++) bad += PetscRealPart(a[c - rstart]) != (PetscReal)owner[c];
+  PetscCall(VecRestoreArrayRead(v, &a));
+  MPI_CHECK(bad == 0, rank_g, "%s: %" PetscInt_FMT " entries of the owner Vec differ from the gathered map", what, bad);
+  PetscCall(HbsphDomainCreate(D->comm, D->dim, D->lo, D->hi, D->periodic, D->reach, &E));
+  E->ptype = D->ptype;
+  PetscCall(HbsphCellMapSetFromOwnerVec(E, v));
+  MPI_CHECK(E->nown == D->nown && E->nring == D->nring && E->ndir == D->ndir && E->tgt_off[E->nown] == D->tgt_off[D->nown], rank_g, "%s: the map read back has %" PetscInt_FMT " own / %" PetscInt_FMT " ring cells, the original %" PetscInt_FMT " / %" PetscInt_FMT, what, E->nown, E->nring, D->nown, D->nring);
+  if (E->nown == D->nown && E->nring == D->nring && E->ndir == D->ndir && E->tgt_off[E->nown] == D->tgt_off[D->nown]) {
+    PetscInt diff = 0;
+    for (PetscInt k = 0; k < D->nown; k++) diff += E->own[k] != D->own[k] || E->own_curve[k] != D->own_curve[k] || E->tgt_off[k + 1] != D->tgt_off[k + 1];
+    for (PetscInt k = 0; k < D->nring; k++) diff += E->ring[k] != D->ring[k] || E->ring_owner[k] != D->ring_owner[k];
+    for (PetscInt k = 0; k < D->ndir; k++) diff += E->dir_cell[k] != D->dir_cell[k] || E->dir_owner[k] != D->dir_owner[k];
+    for (PetscInt t = 0; t < D->tgt_off[D->nown]; t++) diff += E->tgt[t].rank != D->tgt[t].rank || E->tgt[t].wrap[0] != D->tgt[t].wrap[0] || E->tgt[t].wrap[1] != D->tgt[t].wrap[1] || E->tgt[t].wrap[2] != D->tgt[t].wrap[2];
+    MPI_CHECK(diff == 0, rank_g, "%s: %" PetscInt_FMT " entries of the map read back differ", what, diff);
+  }
+  PetscCall(HbsphDomainDestroy(&E));
+  PetscCall(VecDestroy(&v));
   PetscCall(PetscFree(owner));
   PetscFunctionReturn(0);
 }
@@ -268,6 +306,7 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
       MPI_CHECK(D->n_partitions == 1 && imb_after == 1.0, rank_g, "1 rank: %" PetscInt_FMT " partitions, imbalance %g", D->n_partitions, (double)imb_after);
     PetscCall(PetscSNPrintf(what, sizeof(what), "%s after the move", HbsphPartitionTypes[ptype]));
     PetscCall(CheckMap(D, what));
+    PetscCall(CheckOwnerVecRoundTrip(D, what));
     PetscCall(CheckDensity(D, P, &kern, n, xg, mass, rho, what, err_rho));
     /* a second rebuild without motion must not repartition again */
     PetscCall(HbsphDomainRebuild(D, P));
