@@ -4,7 +4,7 @@
 #   scripts/bench_callgrind.sh [build-dir]     (default build/)
 # Environment: DIM (2), NY (41), LX (2; 3D: 0.4), STEPS (20), SCHEME (explicit), OUT (results/bench_callgrind),
 #   EXTRA (more hbsph options).
-# Prints `callgrind <function> instructions_per_pair <N>` (inclusive Ir of the function over the time loop
+# Writes OUT/callgrind.md; prints `callgrind <function> instructions_per_pair <N>` (inclusive Ir of the function over the time loop
 # / (neighbour pairs of its rows x passes)), with the passes of each function, and
 # `callgrind step instructions_per_particle_step <N>`.
 set -euo pipefail
@@ -40,10 +40,18 @@ loops = [("HbsphNeighboursUpdateKernel", pa, steps), ("HbsphComputePressure", pa
          ("HbsphComputeDensityGradient", pf, steps), ("HbsphComputeContinuity", pf, steps),
          ("HbsphComputePressureAcceleration", pf, steps), ("HbsphComputeShearRate", pf, steps + 2),
          ("HbsphComputeViscousAcceleration", pf, steps)]
-print(f"callgrind: {s['dim']}D, {s['n_total']} particles, {pf / max(s['n_fluid'], 1):.1f} neighbours per fluid particle, {steps} steps ({s['viscous_scheme']})")
+head = f"{s['dim']}D, {s['n_total']} particles, {pf / max(s['n_fluid'], 1):.1f} listed neighbours per fluid particle, {steps} steps ({s['viscous_scheme']})"
+lines, md = [], [head, "", "| function | pairs per pass | passes | instructions per listed pair |", "| --- | --- | --- | --- |"]
 for fn, pairs, passes in loops:
     if fn in ir and pairs > 0:
-        print(f"callgrind {fn} instructions_per_pair {ir[fn] / (pairs * passes):.2f}")
+        v = ir[fn] / (pairs * passes)
+        lines.append(f"callgrind {fn} instructions_per_pair {v:.2f}")
+        md.append(f"| {fn} | {pairs} | {passes} | {v:.1f} |")
 if "HbsphSimRun" in ir:
-    print(f"callgrind step instructions_per_particle_step {ir['HbsphSimRun'] / (s['n_total'] * steps):.1f}")
+    v = ir["HbsphSimRun"] / (s["n_total"] * steps)
+    lines.append(f"callgrind step instructions_per_particle_step {v:.1f}")
+    md += ["", f"Whole time loop: {v:.0f} instructions per particle-step."]
+open(f"{out}/callgrind.md", "w").write("\n".join(md) + "\n")
+print("callgrind: " + head)
+print("\n".join(lines))
 EOF
