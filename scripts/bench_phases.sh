@@ -8,7 +8,7 @@
 #   SCHEMES ("explicit implicit"), OUT (results/bench_phases), EXTRA (more hbsph options, e.g. "-visc_solver picard").
 # 1e5 particles at 81 rows (1,150 columns), for the parallel efficiency at scale:
 #   LX=7.1875 MAX_STEPS=40 OUT=results/bench_phases_1e5 bash scripts/bench_phases.sh
-# 3D (the channel periodic in x and z): DIM=3 NY=21 LX=0.6 (about 1e5 particles; default lx 12 dx).
+# 3D (the channel periodic in x and z): DIM=3 NY=21 LX=1.6 (100,000 particles; default lx 12 dx).
 # First this core's limits (build/tests/bench_core: flop rate, triad bandwidth, gathers, square roots,
 # OUT/core.txt); the tables then give each phase's time per step, particle-steps/s and pairs/s per core and
 # its estimated share of those limits (scripts/study_lib.py pair_costs), and the output ends with one line

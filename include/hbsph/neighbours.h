@@ -4,7 +4,8 @@
    caches F(r) per pair and moves each row's pairs within the support to its front, keeping their order
    (a stable partition), so the pair loops run over [offset[i], act[i]) only: the skin pairs contribute
    exact zeros, so the sums are those over the whole row (up to the order of pairs that entered the
-   support since the last build). */
+   support since the last build). A loop over whole rows stays correct (F = 0 beyond the support), but the
+   position q of a pair within its row changes at every UpdateKernel: cache nothing by q across steps. */
 #pragma once
 #include <hbsph/particles.h>
 
