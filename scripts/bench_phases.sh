@@ -30,6 +30,7 @@ if [ -n "${DIM:-}" ]; then EXTRA="-dim $DIM $EXTRA"; fi
 mkdir -p "$OUT"
 [ -x "$BUILD/tests/bench_core" ] || cmake --build "$BUILD" -j2 --target bench_core >/dev/null
 "$BUILD/tests/bench_core" > "$OUT/core.txt"
+cut -d" " -f1-3 /proc/loadavg > "$OUT/load.txt"
 for scheme in $SCHEMES; do
   for np in $RANKS; do
     dir="$OUT/${scheme}_np${np}"

@@ -214,8 +214,8 @@ def parse_core_limits(text):
 def phase_throughput(summary, log, core=None, stage="TimeLoop"):
     """Per phase of one run: time per step, particle-steps per second per core (n_total steps / (phase
     time x ranks): the rate the whole step would have if it were only this phase), pairs per second per
-    core, and, with the core's limits, the estimated share of peak flop rate, of DRAM bandwidth and of the
-    gather rate (pair_costs). Event times are the TimeLoop stage's maxima over ranks. Returns a list of
+    core, and, with the core's limits, the estimated share of peak flop rate, of DRAM bandwidth (by the
+    streamed list index and kernel factor) and of the rate of indexed neighbour accesses (pair_costs). Event times are the TimeLoop stage's maxima over ranks. Returns a list of
     dicts, the explicit terms' sum and the whole step last."""
     steps, ranks, n = summary["steps"], summary["ranks"], summary["n_total"]
     pairs_all = summary.get("neighbour_pairs") or 0
@@ -239,8 +239,8 @@ def phase_throughput(summary, log, core=None, stage="TimeLoop"):
             if c and core:
                 if core.get("flops_per_s"):
                     r["flop_share"] = pps * c["flop"] / core["flops_per_s"]
-                if core.get("triad_dram_bytes_per_s"):  # as if every byte came from memory: an upper bound
-                    r["stream_share"] = pps * (c["stream"] + c["gather_bytes"]) / core["triad_dram_bytes_per_s"]
+                if core.get("triad_dram_bytes_per_s"):  # the list index and F: arrays far larger than the caches
+                    r["stream_share"] = pps * c["stream"] / core["triad_dram_bytes_per_s"]
                 if core.get("gathers_per_s"):
                     r["gather_share"] = pps * c["gathers"] / core["gathers_per_s"]
                 if core.get("sqrt_per_s") and c["sqrt"]:
@@ -250,6 +250,10 @@ def phase_throughput(summary, log, core=None, stage="TimeLoop"):
     if terms > 0 and summary.get("viscous_scheme") == "explicit":
         out.append({"phase": "explicit_terms", "event": "+".join(EXPLICIT_TERMS), "time": terms, "calls": steps,
                     "ms_per_step": 1e3 * terms / steps, "particle_steps_per_s_per_core": n * steps / (terms * ranks)})
+    cpu = summary.get("cpu_seconds")
+    if cpu and steps > 0:  # the whole step by the CPU time of the busiest rank: robust to other jobs on the cores
+        out.append({"phase": f"{summary.get('viscous_scheme', '')}_step_cpu", "event": "time loop (CPU time)", "time": cpu,
+                    "calls": steps, "ms_per_step": 1e3 * cpu / steps, "particle_steps_per_s_per_core": n * steps / (cpu * ranks)})
     pss = summary.get("particle_steps_per_second")
     if pss:
         out.append({"phase": f"{summary.get('viscous_scheme', '')}_step", "event": "time loop", "time": summary.get("wall_seconds"),

@@ -95,12 +95,18 @@ def main(d):
         with open(core_file) as fc:
             core = L.parse_core_limits(fc.read())
     tp_rows, final = throughput_rows(runs, cols, core)
+    load_file = os.path.join(d, "load.txt")
+    if os.path.exists(load_file):
+        with open(load_file) as fl:
+            md += ["", f"Load average of this {os.cpu_count()}-core machine (1, 5, 15 min) when the benchmark started: "
+                   f"{fl.read().strip()} (other jobs share the cores: times above about 1 per core are inflated)."]
     if core:
         md += ["", "This core's limits (`build/tests/bench_core`, best of 5, this build's flags): "
                + ", ".join(f"{k} {v:.3g}" for k, v in core.items()), ""]
     md += ["", "Throughput per phase (TimeLoop stage; particle-steps/s per core = n_total x steps / (phase time x ranks), "
            "the rate of a step made of this phase alone; shares of this core's limits from the per-pair estimates "
-           "of study_lib.pair_costs: flop rate, DRAM stream, gathers, square roots):", "",
+           "of study_lib.pair_costs: flop rate, DRAM bandwidth for the streamed list index and F, indexed neighbour accesses, "
+           "square roots):", "",
            md_table(["run", "phase", "ms/step", "particle-steps/s/core", "pairs/s/core", "flop", "stream", "gather", "sqrt"], tp_rows)]
     text = "\n".join(md)
     print(text)

@@ -271,7 +271,7 @@ PetscErrorCode HbsphSimComputeIntegrals(HbsphSim sim, PetscReal *ke, PetscReal *
 
 PetscErrorCode HbsphReportWrite(HbsphSim sim)
 {
-  PetscLogDouble       now, wall;
+  PetscLogDouble       now, wall, cpu;
   char                 snes_type[64] = "none";
   struct _n_HbsphSummary summary = {NULL, 0, 0};
   HbsphSummary         S = &summary;
@@ -284,6 +284,11 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(PetscTime(&now));
   now -= sim->wall_start;
   PetscCall(MPIU_Allreduce(&now, &wall, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
+  /* CPU time of the time loop, max over ranks: on a shared machine the wall time also counts the time
+     other jobs held the core */
+  PetscCall(PetscGetCPUTime(&now));
+  now -= sim->cpu_start;
+  PetscCall(MPIU_Allreduce(&now, &cpu, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
   /* neighbour-list entries (all owned rows; fluid rows), for the benchmarks' pairs per second */
   PetscCall(HbsphNeighboursCountPairs(sim->N, sim->P, sim->comm, pairs));
   PetscCall(HbsphSimComputeError(sim, &sim->err_l2, &sim->err_linf));
@@ -321,6 +326,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddReal(S, "dt_last", sim->dt));
   PetscCall(HbsphSummaryAddReal(S, "wall_seconds", wall));
   PetscCall(HbsphSummaryAddReal(S, "particle_steps_per_second", wall > 0 ? (PetscReal)sim->n_total_global * sim->step / wall : 0.0));
+  PetscCall(HbsphSummaryAddReal(S, "cpu_seconds", cpu));
   PetscCall(HbsphSummaryAddReal(S, "err_l2_rel", sim->err_l2));
   PetscCall(HbsphSummaryAddReal(S, "err_linf_rel", sim->err_linf));
   PetscCall(HbsphSummaryAddInt(S, "snes_iterations", sim->snes_its));

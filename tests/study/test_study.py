@@ -336,7 +336,7 @@ class Fitting(unittest.TestCase):
         # and with the 2D cost of continuity (8 d + 7 = 23 flop, 6 gathers) against 1e7 flop/s and 1e6
         # gathers/s: shares 2e5 * 23 / 1e7 = 0.46 and 2e5 * 6 / 1e6 = 1.2.
         s = {"steps": 10, "ranks": 2, "n_total": 1000, "dim": 2, "neighbour_pairs": 25000, "fluid_neighbour_pairs": 20000,
-             "viscous_scheme": "explicit", "particle_steps_per_second": 5000.0, "wall_seconds": 2.0}
+             "viscous_scheme": "explicit", "particle_steps_per_second": 5000.0, "wall_seconds": 2.0, "cpu_seconds": 4.0}
         ev = {"Continuity": {"count": 10, "time": 0.5}, "PressureForce": {"count": 10, "time": 0.25},
               "NeighbourSearch": {"count": 12, "time": 1.0}}
         log = {"events": {"TimeLoop": ev, "Setup": {"Continuity": {"count": 1, "time": 9.0}}}}
@@ -351,6 +351,8 @@ class Fitting(unittest.TestCase):
         # explicit terms: continuity + pressure = 0.75 s; the whole step: 5000 / 2 ranks
         self.assertAlmostEqual(rows["explicit_terms"]["particle_steps_per_s_per_core"], 1000 * 10 / (0.75 * 2), delta=1e-9)
         self.assertAlmostEqual(rows["explicit_step"]["particle_steps_per_s_per_core"], 2500.0, delta=1e-12)
+        # by the CPU time of the busiest rank: 1000 * 10 / (4 s * 2 ranks)
+        self.assertAlmostEqual(rows["explicit_step_cpu"]["particle_steps_per_s_per_core"], 1250.0, delta=1e-12)
 
 
 if __name__ == "__main__":
