@@ -976,7 +976,7 @@ def write_poiseuille_doc(a, out, res, meta, docdir):
     benches = [("bench_phases", "Phase benchmark at 81 rows (`bash scripts/bench_phases.sh`, its last run)", "phases.md"),
                ("bench_phases_1e5", "Phase benchmark at 1e5 particles (`LX=7.1875 MAX_STEPS=40 OUT=results/bench_phases_1e5 "
                 "bash scripts/bench_phases.sh`, its last run)", "phases.md"),
-               ("bench_phases_3d", "Phase benchmark in 3D at 1e5 particles (`DIM=3 NY=21 LX=1.6 MAX_STEPS=20 "
+               ("bench_phases_3d", "Phase benchmark in 3D at 1e5 particles (`SCHEMES=explicit DIM=3 NY=21 LX=1.6 MAX_STEPS=10 "
                 "OUT=results/bench_phases_3d bash scripts/bench_phases.sh`, its last run)", "phases.md"),
                ("bench_callgrind", "Instructions per pair (`bash scripts/bench_callgrind.sh`, its last run)", "callgrind.md"),
                ("bench_callgrind_3d", "Instructions per pair in 3D (`DIM=3 NY=21 LX=0.25 STEPS=5 OUT=results/bench_callgrind_3d "

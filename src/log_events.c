@@ -1,4 +1,5 @@
 #include <hbsph/log_events.h>
+#include <sys/resource.h>
 
 PetscClassId  HBSPH_CLASSID;
 PetscLogEvent HBSPH_EVENT_PARTITION, HBSPH_EVENT_MIGRATE, HBSPH_EVENT_HALO_BUILD, HBSPH_EVENT_HALO_UPDATE, HBSPH_EVENT_NEIGHBOURS;
@@ -34,5 +35,15 @@ PetscErrorCode HbsphLogEventsRegister(void)
   PetscCall(PetscLogStageRegister("Setup", &HBSPH_STAGE_SETUP));
   PetscCall(PetscLogStageRegister("TimeLoop", &HBSPH_STAGE_TIMELOOP));
   PetscCall(PetscLogStageRegister("IO", &HBSPH_STAGE_IO));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphCPUTime(PetscLogDouble *t)
+{
+  struct rusage r;
+
+  PetscFunctionBeginUser;
+  PetscCheck(getrusage(RUSAGE_SELF, &r) == 0, PETSC_COMM_SELF, PETSC_ERR_SYS, "getrusage failed");
+  *t = (PetscLogDouble)r.ru_utime.tv_sec + 1e-6 * (PetscLogDouble)r.ru_utime.tv_usec + (PetscLogDouble)r.ru_stime.tv_sec + 1e-6 * (PetscLogDouble)r.ru_stime.tv_usec;
   PetscFunctionReturn(0);
 }

@@ -286,7 +286,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(MPIU_Allreduce(&now, &wall, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
   /* CPU time of the time loop, max over ranks: on a shared machine the wall time also counts the time
      other jobs held the core */
-  PetscCall(PetscGetCPUTime(&now));
+  PetscCall(HbsphCPUTime(&now));
   now -= sim->cpu_start;
   PetscCall(MPIU_Allreduce(&now, &cpu, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
   /* neighbour-list entries (all owned rows; fluid rows), for the benchmarks' pairs per second */

@@ -237,7 +237,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   PetscFunctionBeginUser;
   if (sim->terms.delta_sph && sim->delta == 0.0) sim->terms.delta_sph = PETSC_FALSE;
   PetscCall(PetscTime(&sim->wall_start));
-  PetscCall(PetscGetCPUTime(&sim->cpu_start));
+  PetscCall(HbsphCPUTime(&sim->cpu_start));
   sim->wall_last_progress = sim->wall_start;
   sim->step_last_progress = sim->step;
   if (!sim->restarted) {

@@ -102,7 +102,7 @@ struct _n_HbsphSim {
   PetscBool      restarted, force_rebuild;
   int            stop_signal;
   PetscLogDouble wall_start, wall_last_progress;
-  PetscLogDouble cpu_start; /* process CPU time at the start of the time loop (PetscGetCPUTime) */
+  PetscLogDouble cpu_start; /* process CPU time at the start of the time loop (HbsphCPUTime) */
   PetscReal      wall_agreed; /* elapsed wall time, max over ranks, from the last step's diagnostics */
   PetscInt64     snes_its, ksp_its, solves, n_fluid_global, n_total_global;
   PetscReal      err_l2, err_linf;

@@ -10,3 +10,7 @@ PETSC_EXTERN PetscLogEvent HBSPH_EVENT_VISC_EXPLICIT, HBSPH_EVENT_VISC_RESIDUAL,
 PETSC_EXTERN PetscLogStage HBSPH_STAGE_SETUP, HBSPH_STAGE_TIMELOOP, HBSPH_STAGE_IO;
 
 PetscErrorCode HbsphLogEventsRegister(void);
+/* CPU time (user + system) of this process in seconds, from getrusage: on a shared machine the wall time
+   also counts the time other jobs held the core. (PETSc 3.18's PetscGetCPUTime divides times()'s clock
+   ticks by CLOCKS_PER_SEC, 1e4 too small on Linux.) */
+PetscErrorCode HbsphCPUTime(PetscLogDouble *t);
