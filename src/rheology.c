@@ -34,10 +34,9 @@ PetscErrorCode HbsphRheologyFinalizePackage(void)
 HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphSim sim, const PetscReal *u_, PetscReal *Gout)
 {
   HbsphParticles *P = sim->P;
-  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict vol = P->vol, *restrict kind = P->kind, *restrict F = sim->N->F, *restrict wdist = P->wdist;
+  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict vol = P->vol, *restrict kind = P->kind, *restrict F = sim->N->F;
   const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
   const PetscInt      nf   = P->n_fluid;
-  const PetscReal     bmax = sim->wall_beta_max;
 
   for (PetscInt i = 0; i < nf; i++) {
     PetscReal G[9] = {0}, dmu, xi[HBSPH_MAX_DIM], ui[HBSPH_MAX_DIM];
@@ -51,7 +50,7 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphS
       for (PetscInt k = 0; k < d; k++) rij[k] = xi[k] - x[j * d + k]; /* F(r) is cached per pair */
       const PetscReal Fq = F[q], Vj = vol[j];
       const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID);
-      const PetscReal wj    = (fluid || !morris) ? 1.0 : HbsphMorrisBeta(wdist[i], wdist[j], bmax);
+      const PetscReal wj    = (fluid || !morris) ? 1.0 : HbsphWallBeta(sim, i, j);
       for (PetscInt a = 0; a < d; a++) {
         const PetscReal dua = -wj * (ui[a] - u[j * d + a]) * Vj * Fq;
         for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];

@@ -11,7 +11,7 @@ HBSPH_INLINE void ShiftLoop(const PetscInt d, HbsphSim sim, PetscReal C, PetscRe
 
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     PetscReal s[HBSPH_MAX_DIM] = {0, 0, 0}, n2 = 0.0;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) { /* the pairs within the support */
       const PetscInt j = sim->N->idx[q];
       PetscReal      rij[HBSPH_MAX_DIM];
       const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);

@@ -12,10 +12,10 @@
 HBSPH_INLINE void ViscousLoop(const PetscInt d, const PetscBool morris, HbsphSim sim, const PetscReal *u_, PetscReal *av)
 {
   const HbsphParticles *P = sim->P;
-  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict mass = P->mass, *restrict rho = P->rho, *restrict mu = P->mu, *restrict kind = P->kind, *restrict F = sim->N->F, *restrict wdist = P->wdist;
+  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict mass = P->mass, *restrict rho = P->rho, *restrict mu = P->mu, *restrict kind = P->kind, *restrict F = sim->N->F;
   const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
   const PetscInt            nf   = P->n_fluid;
-  const PetscReal           eta2 = sim->eta2, bmax = sim->wall_beta_max;
+  const PetscReal           eta2 = sim->eta2;
   const HbsphViscosityMean  mean = sim->visc_mean;
   const PetscBool           wall_pair = (PetscBool)(sim->wall_visc == HBSPH_WALL_VISC_PAIR);
 
@@ -37,7 +37,7 @@ HBSPH_INLINE void ViscousLoop(const PetscInt d, const PetscBool morris, HbsphSim
       const PetscReal mean_ij = HbsphViscosityPairMean(mean, mui, mu[j]);
       const PetscReal muij    = (!fluid && wall_pair) ? mui : mean_ij; /* HbsphPairViscosity */
       const PetscReal c       = muij * HbsphViscousK(mass[j], rhoi, rho[j], F[q], r2, eta2);
-      const PetscReal wj      = (fluid || !morris) ? 1.0 : HbsphMorrisBeta(wdist[i], wdist[j], bmax);
+      const PetscReal wj      = (fluid || !morris) ? 1.0 : HbsphWallBeta(sim, i, j);
       const PetscReal cw      = c * wj; /* a wall: u_j - u_i = -beta (u_i - U_j) */
       for (PetscInt k = 0; k < d; k++) a[k] += cw * (u[j * d + k] - ui[k]);
     }

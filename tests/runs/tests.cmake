@@ -192,7 +192,10 @@ set(PINARGS ${BENCH} -ny 11 -time_integrator euler)
 hbsph_run_test(pin_poiseuille_explicit_hb 2 CHECKS --same-profile ${PIN}/explicit_hb 0 ARGS ${PINARGS} -viscous_scheme explicit -max_steps 300)
 hbsph_run_test(pin_poiseuille_explicit_morris 2 CHECKS --same-profile ${PIN}/explicit_morris 0
   ARGS ${PINARGS} -viscous_scheme explicit -wall_velocity morris -visc_mean harmonic -max_steps 300)
-hbsph_run_test(pin_poiseuille_explicit_3d 2 CHECKS --same-profile ${PIN}/explicit_3d 0 ARGS ${PINARGS} -viscous_scheme explicit -dim 3 -lx 0.3 -max_steps 30)
+# In 3D the particle order along the Morton curve and the curve partition (issue 15) change the order in
+# which the pair sums add up: measured 5.5e-16 of the column maximum (the 2D pins stay bit for bit); bound
+# 1e-12, round-off.
+hbsph_run_test(pin_poiseuille_explicit_3d 2 CHECKS --same-profile ${PIN}/explicit_3d 1e-12 ARGS ${PINARGS} -viscous_scheme explicit -dim 3 -lx 0.3 -max_steps 30)
 hbsph_run_test(pin_poiseuille_implicit 2 CHECKS --same-profile ${PIN}/implicit_tight 1e-9 ARGS ${PINARGS} -max_steps 100 ${TIGHT})
 
 # Moving walls: plane Couette flow (upper wall sliding at U, no pressure gradient) has the linear profile
