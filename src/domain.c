@@ -6,7 +6,7 @@
 #include <hbsph/domain.h>
 #include <hbsph/log_events.h>
 
-const char *const HbsphPartitionTypes[] = {"sfc", "slab", "graph", "HbsphPartitionType", "HBSPH_PARTITION_", NULL};
+const char *const HbsphPartitionTypes[] = {"sfc", "slab", "graph", "metis", "HbsphPartitionType", "HBSPH_PARTITION_", NULL};
 
 PetscErrorCode HbsphDomainCreate(MPI_Comm comm, PetscInt dim, const PetscReal lo[], const PetscReal hi[], const PetscBool periodic[], PetscReal reach, HbsphDomain **D)
 {
@@ -51,7 +51,7 @@ PetscErrorCode HbsphDomainSetFromOptions(HbsphDomain *D)
   PetscFunctionBeginUser;
   PetscOptionsBegin(D->comm, NULL, "Domain decomposition", "hbsph");
   D->ptype = HBSPH_PARTITION_SFC;
-  PetscCall(PetscOptionsEnum("-partition", "How cells are assigned to ranks: Morton-curve segments (sfc), slabs along the longest axis (slab), a parallel graph partitioner (graph: PETSc's MatPartitioning, -partition_mat_partitioning_type)", "HbsphDomainPartition", HbsphPartitionTypes, (PetscEnum)D->ptype, (PetscEnum *)&D->ptype, NULL));
+  PetscCall(PetscOptionsEnum("-partition", "How cells are assigned to ranks: Morton-curve segments (sfc), slabs along the longest axis (slab), a parallel graph partitioner (graph: PETSc's MatPartitioning, -partition_mat_partitioning_type), or serial METIS on rank 0 (metis: the cell graph gathered there; for graphs that fit one process)", "HbsphDomainPartition", HbsphPartitionTypes, (PetscEnum)D->ptype, (PetscEnum *)&D->ptype, NULL));
   D->imbalance_tol = 1.2;
   PetscCall(PetscOptionsReal("-partition_imbalance", "Repartition when (max owned particles)/(mean) exceeds this (>= 1)", "HbsphDomainRebuild", D->imbalance_tol, &D->imbalance_tol, NULL));
   PetscCheck(D->imbalance_tol >= 1.0, D->comm, PETSC_ERR_USER_INPUT, "-partition_imbalance %g is out of range: allowed >= 1", (double)D->imbalance_tol);

@@ -8,8 +8,12 @@
      graph: PETSc's MatPartitioning (PT-Scotch in Debian's PETSc, ParMETIS where PETSc has it; type with
        -partition_mat_partitioning_type) on the distributed cell graph (MATMPIADJ, 3^dim stencil, the
        rows of a rank being its own cells, vertex weights the particle counts).
+     metis: the same graph partitioned by serial METIS (METIS_PartGraphKway) on rank 0. The exception to
+       the rule above: the graph is gathered on rank 0 for the call (O(cells) there, for the call only),
+       so it is for runs whose cell graph fits one process; sfc, slab and graph scale past that.
    The new owners then go to the directory (HbsphCellMapSetOwners) and the particles follow them. */
 #include <petscmat.h>
+#include <metis.h>
 #include <hbsph/domain.h>
 #include <hbsph/log_events.h>
 
@@ -57,6 +61,65 @@ static PetscErrorCode PartitionCurve(HbsphDomain *D, const PetscInt *w, const Pe
     const double   mid = W > 0 ? ((double)before[0] + cum + 0.5 * w[k]) / (double)W : ((double)before[1] + q + 0.5) / (double)D->ncells;
     newowner[k]        = (PetscMPIInt)PetscMin(D->size - 1, (PetscInt)(mid * D->size));
     cum += w[k];
+  }
+  PetscFunctionReturn(0);
+}
+
+/* METIS_PartGraphKway on rank 0 of the distributed graph (rows: each rank's own cells, numbered vstart + k
+   in rank order), gathered there for the call; the parts go back in the same order. Collective. */
+static PetscErrorCode PartitionMetis(HbsphDomain *D, PetscInt nv, const PetscInt *ia, const PetscInt *ja, const PetscInt *vw, PetscMPIInt *newowner)
+{
+  PetscMPIInt  nloc[2] = {(PetscMPIInt)nv, (PetscMPIInt)ia[nv]}, *cnt = NULL, *dsp = NULL, *ecnt = NULL, *edsp = NULL;
+  idx_t       *deg = NULL, *adj = NULL, *wgt = NULL, *part = NULL, *xadj = NULL, *mydeg, *myadj, *mywgt, *mypart;
+  PetscInt     N = 0, E = 0;
+
+  PetscFunctionBeginUser;
+  PetscCheck(ia[nv] < PETSC_MPI_INT_MAX && nv < PETSC_MPI_INT_MAX, PETSC_COMM_SELF, PETSC_ERR_SUP, "-partition metis: this rank's cell graph is too large to gather; use -partition sfc");
+  if (D->rank == 0) PetscCall(PetscMalloc4(D->size, &cnt, D->size, &dsp, D->size, &ecnt, D->size, &edsp));
+  {
+    PetscMPIInt *both = NULL;
+    if (D->rank == 0) PetscCall(PetscMalloc1(2 * D->size, &both));
+    PetscCallMPI(MPI_Gather(nloc, 2, MPI_INT, both, 2, MPI_INT, 0, D->comm));
+    if (D->rank == 0) {
+      for (PetscMPIInt r = 0; r < D->size; r++) {
+        cnt[r]  = both[2 * r];
+        ecnt[r] = both[2 * r + 1];
+        dsp[r]  = (PetscMPIInt)N;
+        edsp[r] = (PetscMPIInt)E;
+        N += cnt[r];
+        E += ecnt[r];
+        PetscCheck(N < PETSC_MPI_INT_MAX && E < PETSC_MPI_INT_MAX, PETSC_COMM_SELF, PETSC_ERR_SUP, "-partition metis: the cell graph is too large to gather on one rank; use -partition sfc");
+      }
+      PetscCall(PetscFree(both));
+    }
+  }
+  PetscCall(PetscMalloc4(nv + 1, &mydeg, ia[nv] + 1, &myadj, nv + 1, &mywgt, nv + 1, &mypart));
+  for (PetscInt k = 0; k < nv; k++) {
+    mydeg[k] = (idx_t)(ia[k + 1] - ia[k]);
+    mywgt[k] = (idx_t)(vw[k] + 1); /* + 1: an empty cell still weighs (METIS wants every part non-empty) */
+  }
+  for (PetscInt q = 0; q < ia[nv]; q++) myadj[q] = (idx_t)ja[q];
+  if (D->rank == 0) PetscCall(PetscMalloc5(N + 1, &deg, E + 1, &adj, N + 1, &wgt, N + 1, &part, N + 1, &xadj));
+  PetscCallMPI(MPI_Gatherv(mydeg, nloc[0], IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, deg, cnt, dsp, IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, 0, D->comm));
+  PetscCallMPI(MPI_Gatherv(mywgt, nloc[0], IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, wgt, cnt, dsp, IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, 0, D->comm));
+  PetscCallMPI(MPI_Gatherv(myadj, nloc[1], IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, adj, ecnt, edsp, IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, 0, D->comm));
+  if (D->rank == 0) {
+    idx_t nvtx = (idx_t)N, ncon = 1, nparts = (idx_t)D->size, objval, options[METIS_NOPTIONS];
+    int   ierr;
+    xadj[0] = 0;
+    for (PetscInt c = 0; c < N; c++) xadj[c + 1] = xadj[c] + deg[c];
+    METIS_SetDefaultOptions(options);
+    options[METIS_OPTION_SEED]      = 7; /* the same partition on every run */
+    options[METIS_OPTION_NUMBERING] = 0;
+    ierr = METIS_PartGraphKway(&nvtx, &ncon, xadj, adj, wgt, NULL, NULL, &nparts, NULL, NULL, options, &objval, part);
+    PetscCheck(ierr == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS_PartGraphKway failed with code %d", ierr);
+  }
+  PetscCallMPI(MPI_Scatterv(part, cnt, dsp, IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, mypart, nloc[0], IDXTYPEWIDTH == 32 ? MPI_INT32_T : MPI_INT64_T, 0, D->comm));
+  for (PetscInt k = 0; k < nv; k++) newowner[k] = (PetscMPIInt)mypart[k];
+  PetscCall(PetscFree4(mydeg, myadj, mywgt, mypart));
+  if (D->rank == 0) {
+    PetscCall(PetscFree5(deg, adj, wgt, part, xadj));
+    PetscCall(PetscFree4(cnt, dsp, ecnt, edsp));
   }
   PetscFunctionReturn(0);
 }
@@ -127,6 +190,13 @@ static PetscErrorCode PartitionGraph(HbsphDomain *D, const PetscInt *w, PetscMPI
     vw[k]     = w[k];
   }
   PetscCall(PetscFree2(rec, ringv));
+  if (D->ptype == HBSPH_PARTITION_METIS) {
+    PetscCall(PartitionMetis(D, nv, ia, ja, vw, newowner));
+    PetscCall(PetscFree(ia));
+    PetscCall(PetscFree(ja));
+    PetscCall(PetscFree(vw));
+    PetscFunctionReturn(0);
+  }
   PetscCall(MatCreateMPIAdj(D->comm, nv, N, ia, ja, NULL, &adj));
   PetscCall(MatPartitioningCreate(D->comm, &part));
   PetscCall(PetscObjectSetOptionsPrefix((PetscObject)part, "partition_"));
@@ -165,7 +235,7 @@ PetscErrorCode HbsphDomainPartition(HbsphDomain *D, HbsphParticles *P)
     PetscCall(PetscLogEventEnd(HBSPH_EVENT_PARTITION, 0, 0, 0, 0));
     PetscFunctionReturn(0);
   }
-  if (D->ptype != HBSPH_PARTITION_GRAPH) {
+  if (D->ptype != HBSPH_PARTITION_GRAPH && D->ptype != HBSPH_PARTITION_METIS) {
     PetscBool ok;
     PetscCall(PetscMalloc2(D->nown + 1, &curve, D->nown + 1, &inv));
     for (PetscInt k = 0; k < D->nown; k++) inv[D->own_curve[k]] = k;
@@ -178,7 +248,7 @@ PetscErrorCode HbsphDomainPartition(HbsphDomain *D, HbsphParticles *P)
   }
   PetscCall(PetscMalloc3(D->nown + 1, &w, D->nown + 1, &newowner, D->nown + 1, &inv));
   PetscCall(CountPerCell(D, P, w));
-  if (D->ptype == HBSPH_PARTITION_GRAPH) PetscCall(PartitionGraph(D, w, newowner));
+  if (D->ptype == HBSPH_PARTITION_GRAPH || D->ptype == HBSPH_PARTITION_METIS) PetscCall(PartitionGraph(D, w, newowner));
   else {
     for (PetscInt k = 0; k < D->nown; k++) inv[D->own_curve[k]] = k;
     PetscCall(PartitionCurve(D, w, inv, newowner));

@@ -20,7 +20,7 @@
 #include <petscvec.h>
 #include <hbsph/particles.h>
 
-typedef enum { HBSPH_PARTITION_SFC, HBSPH_PARTITION_SLAB, HBSPH_PARTITION_GRAPH } HbsphPartitionType;
+typedef enum { HBSPH_PARTITION_SFC, HBSPH_PARTITION_SLAB, HBSPH_PARTITION_GRAPH, HBSPH_PARTITION_METIS } HbsphPartitionType;
 extern const char *const HbsphPartitionTypes[];
 
 /* A rank that holds ghosts of a cell's particles, and the periodic image: the ghost sits at x - wrap len. */

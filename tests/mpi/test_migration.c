@@ -323,6 +323,7 @@ int main(int argc, char **argv)
     PetscCall(RunCase(comm, dim, MODE_REFLECT, HBSPH_PARTITION_SLAB, 1.05, 11 * (uint64_t)dim + 3, &sum));
     PetscCall(RunCase(comm, dim, MODE_CLAMP, HBSPH_PARTITION_GRAPH, 1.2, 11 * (uint64_t)dim + 7, &sum));
     PetscCall(RunCase(comm, dim, MODE_PERIODIC, HBSPH_PARTITION_GRAPH, 1.01, 11 * (uint64_t)dim + 5, &sum));
+    PetscCall(RunCase(comm, dim, MODE_PERIODIC, HBSPH_PARTITION_METIS, 1.01, 11 * (uint64_t)dim + 3, &sum));
   }
   PetscCall(MpiCheckGlobalFailures(comm, &failures));
   PetscCall(PetscPrintf(comm,

@@ -6,6 +6,8 @@
      SetImbalance default 0.01) on the vertex weights, the cells' particle counts; cells hold ~10
      particles on average (a few tens in the corner) against thousands per part, so cell granularity
      adds well under 1%: 1.1 leaves room for the strategy's own slack.
+   - metis (serial METIS_PartGraphKway on rank 0, the same graph): the same bound; METIS's default load
+     imbalance tolerance is 3% (METIS_OPTION_UFACTOR 30), the cell granularity adds well under 1%.
    - sfc and slab: the cells in curve order (Morton, or x slowest) cut by the midpoint of each cell's
      cumulative particle count; every cut is then within half a cell of the ideal, so a rank's load is
      within max_cell (max_cell / 2 on 2 ranks, where there is one cut) of the mean:
@@ -64,7 +66,7 @@ static PetscErrorCode CheckMap(HbsphDomain *D, const char *what)
   MPI_CHECK(nbad == 0, rank_g, "%s: %" PetscInt_FMT " cells not owned exactly once", what, nbad);
   PetscCall(MpiCheckCellMap(D, owner, &nfail));
   MPI_CHECK(nfail == 0, rank_g, "%s: %" PetscInt_FMT " failed checks of the distributed cell map", what, nfail);
-  if (D->ptype != HBSPH_PARTITION_GRAPH) {
+  if (D->ptype != HBSPH_PARTITION_GRAPH && D->ptype != HBSPH_PARTITION_METIS) {
     PetscMPIInt *at;
     PetscCall(PetscMalloc1(D->ncells, &at));
     for (PetscInt c = 0; c < D->ncells; c++) at[HbsphCellCurveIndex(D, c)] = owner[c];
@@ -263,7 +265,7 @@ static PetscErrorCode RunPartition(MPI_Comm comm, HbsphPartitionType ptype, Pets
   PetscCall(HbsphDomainRebuild(D, P));
   PetscCall(HbsphDomainImbalance(D, P, &imb));
   PetscCall(MaxColumnAndCell(D, n, xg, &maxcol, &maxcell));
-  if (ptype == HBSPH_PARTITION_GRAPH) {
+  if (ptype == HBSPH_PARTITION_GRAPH || ptype == HBSPH_PARTITION_METIS) {
     bound = 1.1;
     limit = 1.1;
   } else {
@@ -337,6 +339,7 @@ int main(int argc, char **argv)
   PetscCall(RunPartition(comm, HBSPH_PARTITION_SFC, &err_rho));
   PetscCall(RunPartition(comm, HBSPH_PARTITION_SLAB, &err_rho));
   PetscCall(RunPartition(comm, HBSPH_PARTITION_GRAPH, &err_rho));
+  PetscCall(RunPartition(comm, HBSPH_PARTITION_METIS, &err_rho));
 
   /* options */
   PetscCall(HbsphDomainCreate(comm, 2, lo, hi, periodic, 0.1, &D));

@@ -77,6 +77,11 @@ hbsph_run_test(run_ranks1_ny11 1 ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS
 hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
   --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 snes_iterations --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 steps
   ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS} FIXTURES_REQUIRED ranks1)
+# ... and with each other partitioner on 2 ranks (another owner of each cell, another summation order only)
+foreach(pt slab graph metis)
+  hbsph_run_test(run_ranks2_${pt}_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
+    ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS} -partition ${pt} FIXTURES_REQUIRED ranks1)
+endforeach()
 
 # Bad input: refused before any work, naming the option and the allowed range, nothing written: --fail
 # asserts the whole output is the one line "hbsph: error: ..." (rank 0 only), exit code 64 on every rank.
