@@ -271,11 +271,12 @@ PetscErrorCode HbsphSimComputeIntegrals(HbsphSim sim, PetscReal *ke, PetscReal *
 
 PetscErrorCode HbsphReportWrite(HbsphSim sim)
 {
-  PetscLogDouble       now, wall;
+  PetscLogDouble       now, wall, cpu;
   char                 snes_type[64] = "none";
   struct _n_HbsphSummary summary = {NULL, 0, 0};
   HbsphSummary         S = &summary;
   PetscReal            ke, umax, unyielded, mem_estimate, mem_peak;
+  PetscInt64           pairs[2];
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_IO));
@@ -283,6 +284,13 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(PetscTime(&now));
   now -= sim->wall_start;
   PetscCall(MPIU_Allreduce(&now, &wall, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
+  /* CPU time of the time loop, max over ranks: on a shared machine the wall time also counts the time
+     other jobs held the core */
+  PetscCall(HbsphCPUTime(&now));
+  now -= sim->cpu_start;
+  PetscCall(MPIU_Allreduce(&now, &cpu, 1, MPI_DOUBLE, MPI_MAX, sim->comm));
+  /* neighbour-list entries (all owned rows; fluid rows), for the benchmarks' pairs per second */
+  PetscCall(HbsphNeighboursCountPairs(sim->N, sim->P, sim->comm, pairs));
   PetscCall(HbsphSimComputeError(sim, &sim->err_l2, &sim->err_linf));
   PetscCall(HbsphSimComputeIntegrals(sim, &ke, &umax, &unyielded));
   PetscCall(WriteProfile(sim));
@@ -318,6 +326,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddReal(S, "dt_last", sim->dt));
   PetscCall(HbsphSummaryAddReal(S, "wall_seconds", wall));
   PetscCall(HbsphSummaryAddReal(S, "particle_steps_per_second", wall > 0 ? (PetscReal)sim->n_total_global * sim->step / wall : 0.0));
+  PetscCall(HbsphSummaryAddReal(S, "cpu_seconds", cpu));
   PetscCall(HbsphSummaryAddReal(S, "err_l2_rel", sim->err_l2));
   PetscCall(HbsphSummaryAddReal(S, "err_linf_rel", sim->err_linf));
   PetscCall(HbsphSummaryAddInt(S, "snes_iterations", sim->snes_its));
@@ -326,6 +335,8 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddReal(S, "snes_per_step", sim->solves ? (PetscReal)sim->snes_its / sim->solves : 0.0));
   PetscCall(HbsphSummaryAddReal(S, "ksp_per_step", sim->solves ? (PetscReal)sim->ksp_its / sim->solves : 0.0));
   PetscCall(HbsphSummaryAddInt(S, "rebuilds", sim->D->n_rebuilds));
+  PetscCall(HbsphSummaryAddInt(S, "neighbour_pairs", pairs[0]));
+  PetscCall(HbsphSummaryAddInt(S, "fluid_neighbour_pairs", pairs[1]));
   PetscCall(HbsphSummaryAddInt(S, "repartitions", sim->D->n_partitions));
   PetscCall(HbsphSummaryAddReal(S, "memory_estimate_bytes", mem_estimate)); /* the preflight's estimate (src/preflight.c) */
   PetscCall(HbsphSummaryAddReal(S, "memory_peak_bytes", mem_peak));         /* peak resident memory, summed over ranks */

@@ -1,6 +1,11 @@
 /* Cell-linked-list neighbour search: for every owned particle, its neighbours (owned and ghost)
    within `reach` (support + Verlet skin), as a CSR list. Separation vectors are plain differences,
-   since ghosts carry their periodic shift in their positions. */
+   since ghosts carry their periodic shift in their positions. Every step HbsphNeighboursUpdateKernel
+   caches F(r) per pair and moves each row's pairs within the support to its front, keeping their order
+   (a stable partition), so the pair loops run over [offset[i], act[i]) only: the skin pairs contribute
+   exact zeros, so the sums are those over the whole row (up to the order of pairs that entered the
+   support since the last build). A loop over whole rows stays correct (F = 0 beyond the support), but the
+   position q of a pair within its row changes at every UpdateKernel: cache nothing by q across steps. */
 #pragma once
 #include <hbsph/particles.h>
 
@@ -11,6 +16,9 @@ typedef struct {
   PetscInt  capacity; /* of idx */
   PetscReal *F;       /* per pair: the kernel factor F(r_ij) = (dW/dr)/r at the current positions */
   PetscInt  capF;
+  PetscInt *act;      /* n: row i's pairs within the kernel support are [offset[i], act[i]) (F != 0), the
+                         others (the Verlet skin, F = 0) follow up to offset[i + 1]: set by UpdateKernel */
+  PetscInt *scratch, capscratch;
   PetscReal reach;
   /* binning scratch */
   PetscInt *cell_start, *cell_particles, ncap_cells, npart_cap;
@@ -19,4 +27,6 @@ typedef struct {
 PetscErrorCode HbsphNeighboursCreate(PetscReal reach, HbsphNeighbours **N);
 PetscErrorCode HbsphNeighboursDestroy(HbsphNeighbours **N);
 PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P);
+/* Global neighbour-list entries: pairs[0] over all owned rows, pairs[1] over the fluid rows (collective). */
+PetscErrorCode HbsphNeighboursCountPairs(const HbsphNeighbours *N, const HbsphParticles *P, MPI_Comm comm, PetscInt64 pairs[2]);
 PetscErrorCode HbsphNeighboursUpdateKernel(HbsphNeighbours *N, const HbsphParticles *P, const HbsphKernel *kernel);

@@ -77,6 +77,11 @@ hbsph_run_test(run_ranks1_ny11 1 ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS
 hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
   --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 snes_iterations --same-key ${HBSPH_RUN_OUT}/run_ranks1_ny11 steps
   ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS} FIXTURES_REQUIRED ranks1)
+# ... and with each other partitioner on 2 ranks (another owner of each cell, another summation order only)
+foreach(pt slab graph metis)
+  hbsph_run_test(run_ranks2_${pt}_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
+    ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS} -partition ${pt} FIXTURES_REQUIRED ranks1)
+endforeach()
 
 # Bad input: refused before any work, naming the option and the allowed range, nothing written: --fail
 # asserts the whole output is the one line "hbsph: error: ..." (rank 0 only), exit code 64 on every rank.
@@ -192,7 +197,10 @@ set(PINARGS ${BENCH} -ny 11 -time_integrator euler)
 hbsph_run_test(pin_poiseuille_explicit_hb 2 CHECKS --same-profile ${PIN}/explicit_hb 0 ARGS ${PINARGS} -viscous_scheme explicit -max_steps 300)
 hbsph_run_test(pin_poiseuille_explicit_morris 2 CHECKS --same-profile ${PIN}/explicit_morris 0
   ARGS ${PINARGS} -viscous_scheme explicit -wall_velocity morris -visc_mean harmonic -max_steps 300)
-hbsph_run_test(pin_poiseuille_explicit_3d 2 CHECKS --same-profile ${PIN}/explicit_3d 0 ARGS ${PINARGS} -viscous_scheme explicit -dim 3 -lx 0.3 -max_steps 30)
+# In 3D the particle order along the Morton curve and the curve partition (issue 15) change the order in
+# which the pair sums add up: measured 5.5e-16 of the column maximum (the 2D pins stay bit for bit); bound
+# 1e-12, round-off.
+hbsph_run_test(pin_poiseuille_explicit_3d 2 CHECKS --same-profile ${PIN}/explicit_3d 1e-12 ARGS ${PINARGS} -viscous_scheme explicit -dim 3 -lx 0.3 -max_steps 30)
 hbsph_run_test(pin_poiseuille_implicit 2 CHECKS --same-profile ${PIN}/implicit_tight 1e-9 ARGS ${PINARGS} -max_steps 100 ${TIGHT})
 
 # Moving walls: plane Couette flow (upper wall sliding at U, no pressure gradient) has the linear profile
