@@ -519,24 +519,27 @@ class StripModel:
         return mu, mq, gd, G
 
     def pair_grad(self, u, Gs):
+        """G_ij = Gm + (du - Gm r_ji) (x) r_ji / r^2, Gm the model of the gradient at the pair's midpoint: the
+        mean of G_i and G_j for fluid pairs; for a wall pair G_i (walls at rest, Adami), or the gradient of the
+        wall extrapolation half-way: Morris G_i + (s - G_i n) (x) n, quadratic G_i - beta (G_i n - s) (x) n
+        - (beta/2) G_i P, with s = beta (u_i - U_w) / (d_i + d_j) the pair's normal secant ((u_i - U_w)/d_i
+        when beta is not capped)."""
         Gi = Gs[self.pi]
-        Gj = np.where(self.jfl[:, None, None], Gs[self.pj], Gi)
-        Gb = 0.5 * (Gi + Gj)
-        du = self.diffs(u)
-        Gq = Gb + (du - np.einsum("qab,qb->qa", Gb, self.rji))[:, :, None] * self.rji[:, None, :] / (self.r ** 2)[:, None, None]
+        Gm = 0.5 * (Gi + np.where(self.jfl[:, None, None], Gs[self.pj], Gi))
         if self.wall in ("morris", "quadratic"):
             n = self.normal[self.pi]
-            di = np.maximum(self.dist[self.pi], 1e-300)
+            dd = self.dist[self.pi] + self.dist[self.pj]
             ui = np.stack([u[a][np.minimum(self.pi, self.nf - 1)] for a in range(2)], 1)
-            sw = (ui - self.Uw[:, self.pj].T) / di[:, None]  # the wall secant (u_i - U_w)/d_i
+            sw = self.beta[:, None] * (ui - self.Uw[:, self.pj].T) / np.where(dd > 0, dd, 1.0)[:, None]
             gn = np.einsum("qab,qb->qa", Gi, n)
             if self.wall == "morris":
                 Gw = Gi + (sw - gn)[:, :, None] * n[:, None, :]
             else:
                 P = np.eye(2)[None] - n[:, :, None] * n[:, None, :]
                 Gw = Gi - (self.beta[:, None] * (gn - sw))[:, :, None] * n[:, None, :] - 0.5 * self.beta[:, None, None] * np.einsum("qab,qbc->qac", Gi, P)
-            Gq = np.where(self.fw[:, None, None], Gw, Gq)
-        return Gq
+            Gm = np.where(self.fw[:, None, None], Gw, Gm)
+        du = self.diffs(u)
+        return Gm + (du - np.einsum("qab,qb->qa", Gm, self.rji))[:, :, None] * self.rji[:, None, :] / (self.r ** 2)[:, None, None]
 
     # -- the viscous operator with frozen viscosities: a = A u + c (stacked components)
     def operator(self, mu, mq):

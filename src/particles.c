@@ -35,6 +35,13 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(wnormal, d, PETSC_FALSE);
   F(woffset, 1, PETSC_FALSE);
   F(dr, d, PETSC_FALSE);
+  F(G, d * d, PETSC_FALSE);
+  F(R, d * d, PETSC_FALSE);
+  F(Gs, d * d, PETSC_FALSE);
+  F(mls, HBSPH_MAX_DIM + 1, PETSC_FALSE);
+  F(nlap, 1, PETSC_FALSE);
+  F(acons, 6, PETSC_FALSE);
+  F(s1, d, PETSC_FALSE);
 #undef F
   return n;
 }

@@ -319,6 +319,10 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddString(S, "visc_mean", HbsphViscosityMeans[sim->visc_mean]));
   PetscCall(HbsphSummaryAddString(S, "wall_viscosity", HbsphWallViscosities[sim->wall_visc]));
   PetscCall(HbsphSummaryAddString(S, "wall_velocity", HbsphWallVelocities[sim->wall_vel]));
+  PetscCall(HbsphSummaryAddString(S, "operators", HbsphOperatorSets[sim->operators]));
+  PetscCall(HbsphSummaryAddString(S, "shear_gradient", HbsphShearGradients[sim->shear_gradient]));
+  PetscCall(HbsphSummaryAddString(S, "shear_rate", HbsphShearRateKinds[sim->shear_rate]));
+  PetscCall(HbsphSummaryAddString(S, "visc_operator", HbsphViscOperators[sim->visc_op]));
   PetscCall(HbsphSummaryAddReal(S, "theta", sim->theta));
   PetscCall(HbsphSummaryAddInt(S, "steps", sim->step));
   PetscCall(HbsphSummaryAddReal(S, "t_final", sim->t));

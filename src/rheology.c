@@ -1,9 +1,11 @@
-/* Rheology registry and the per-particle shear rate and effective viscosity.
-   (grad u)_i = sum_j V_j (u_j - u_i) (x) grad_i W_ij over all neighbours (walls with their prescribed velocity U_j, or the Morris velocity of -wall_velocity morris, u_j - u_i = -beta (u_i - U_j): HbsphWallBeta);
-   gd_i = sqrt(2 D:D); mu_i = mu_eff(gd_i). PHYSICS.md "Rheology". Wall particles get the Shepard average
-   of the fluid viscosity next to them (-wall_viscosity shepard), PHYSICS.md "Walls". */
-#include <hbsph/hbsph.h>
-#include <hbsph/shear.h>
+/* Rheology registry and the per-particle velocity gradient, shear rate and effective viscosity.
+   (grad u)_i = [sum_j V_j (u_j - u_i) (x) grad_i W_ij] R_i over all neighbours (PHYSICS.md "Rheology";
+   R_i = I, or the renormalisation and quadratic-wall matrix of operators.h, -shear_gradient and
+   -wall_velocity), with the wall velocities of -wall_velocity (HbsphWallFactor); gd_i = sqrt(2 D:D);
+   mu_i = mu_eff(gd_i) (-shear_gradient deconvolved: of the gradient 2 G_i - <G>_i). Wall particles get the Shepard average of the fluid viscosity next to them
+   (-wall_viscosity shepard), PHYSICS.md "Walls". -shear_rate pair takes the pair viscosities from these
+   gradients (viscous.c), so they are kept, and refreshed on the ghosts. */
+#include <hbsph/viscous_terms.h>
 
 PetscFunctionList HbsphRheologyList = NULL;
 
@@ -63,6 +65,60 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphS
   }
 }
 
+/* The operator options (any but the paper's): the velocity gradient G_i = S_i R_i of operators.h (kept in
+   P->G), and the shear rate and viscosity of the owned fluid particles. */
+HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *Gout, PetscBool viscosity)
+{
+  HbsphParticles *P = sim->P;
+
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal S[9] = {0}, G[9];
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) { /* the pairs within the support */
+      const PetscInt j = sim->N->idx[q];
+      PetscReal      rij[HBSPH_MAX_DIM], du[HBSPH_MAX_DIM];
+      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
+      const PetscReal F = sim->N->F[q];
+      if (F == 0.0) continue;
+      if (HbsphIsFluid(P, j))
+        for (PetscInt a = 0; a < d; a++) du[a] = u[j * d + a] - u[i * d + a];
+      else HbsphWallDifference(d, HbsphWallFactor(sim, i, j), &u[i * d], &u[j * d], NULL, NULL, du); /* quadratic: G_i v is in R_i */
+      HbsphGradientAdd(d, P->vol[j], F, rij, du, S);
+    }
+    HbsphGradientApply(d, S, sim->need_R ? &P->R[i * d * d] : NULL, G);
+    for (PetscInt k = 0; k < d * d; k++) P->G[i * d * d + k] = G[k];
+    if (Gout)
+      for (PetscInt k = 0; k < d * d; k++) Gout[i * d * d + k] = G[k];
+    if (viscosity) {
+      PetscReal dmu;
+      P->gd[i] = HbsphShearRate(d, G);
+      sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
+    }
+  }
+}
+
+/* -shear_gradient deconvolved: Gs_i = 2 G_i - <G>_i over the fluid (operators.h), its shear rate and viscosity. */
+HBSPH_INLINE void DeconvolveLoop(const PetscInt d, HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    const PetscReal *b = &P->mls[i * (HBSPH_MAX_DIM + 1)], w0 = P->vol[i] * HbsphKernelW(&sim->kernel, 0.0);
+    PetscReal        avg[9], dmu;
+    for (PetscInt k = 0; k < d * d; k++) avg[k] = w0 * P->G[i * d * d + k];
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) { /* the pairs within the support */
+      const PetscInt j = sim->N->idx[q];
+      if (sim->N->F[q] == 0.0 || !HbsphIsFluid(P, j)) continue;
+      PetscReal       rji[HBSPH_MAX_DIM];
+      const PetscReal r2 = HbsphPairSeparation(d, &P->x[j * d], &P->x[i * d], rji);
+      const PetscReal w  = HbsphInterpolationWeight(d, P->vol[j], HbsphKernelW(&sim->kernel, PetscSqrtReal(r2)), b, rji);
+      for (PetscInt k = 0; k < d * d; k++) avg[k] += w * P->G[j * d * d + k];
+    }
+    for (PetscInt k = 0; k < d * d; k++) P->Gs[i * d * d + k] = 2.0 * P->G[i * d * d + k] - b[HBSPH_MAX_DIM] * avg[k];
+    P->gd[i] = HbsphShearRate(d, &P->Gs[i * d * d]);
+    sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
+  }
+}
+
 /* Shear rate and viscosity of owned fluid particles from the velocity field u (owned + ghosts, halo
    current); mu is then refreshed on the ghosts. If G is given, the velocity gradients are kept there
    (dim*dim per owned fluid particle). */
@@ -73,7 +129,15 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
-  if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, sim, u, Gout);
+  if (sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED) {
+    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, Gout, PETSC_FALSE);
+    PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d)); /* <G> reads the neighbours' gradients */
+    HBSPH_DIM_DISPATCH(d, DeconvolveLoop, sim);
+    if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->Gs, d * d));
+  } else if (!HbsphOperatorsArePaper(sim)) {
+    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, Gout, PETSC_TRUE);
+    if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d));
+  } else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, sim, u, Gout);
   else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, sim, u, Gout);
   PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
   if (sim->terms.walls && sim->wall_visc == HBSPH_WALL_VISC_SHEPARD) {

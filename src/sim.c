@@ -5,7 +5,11 @@
 const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
 const char *const HbsphViscosityMeans[] = {"arithmetic", "harmonic", "HbsphViscosityMean", "HBSPH_VISC_MEAN_", NULL};
 const char *const HbsphWallViscosities[] = {"shepard", "pair", "HbsphWallViscosity", "HBSPH_WALL_VISC_", NULL};
-const char *const HbsphWallVelocities[]  = {"zero", "morris", "HbsphWallVelocity", "HBSPH_WALL_VEL_", NULL};
+const char *const HbsphWallVelocities[]  = {"zero", "morris", "quadratic", "HbsphWallVelocity", "HBSPH_WALL_VEL_", NULL};
+const char *const HbsphShearGradients[]  = {"sph", "corrected", "deconvolved", "HbsphShearGradient", "HBSPH_GRADIENT_", NULL};
+const char *const HbsphShearRateKinds[]  = {"particle", "pair", "HbsphShearRateKind", "HBSPH_SHEAR_RATE_", NULL};
+const char *const HbsphViscOperators[]   = {"morris", "normalised", "consistent", "HbsphViscOperator", "HBSPH_VISC_OP_", NULL};
+const char *const HbsphOperatorSets[]    = {"paper", "accurate", "HbsphOperatorSet", "HBSPH_OPERATORS_", NULL};
 const char *const HbsphIntegrators[]     = {"symplectic", "euler", "HbsphIntegrator", "HBSPH_INTEGRATOR_", NULL};
 
 PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
@@ -86,8 +90,20 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsEnum("-visc_mean", "Pair mean of the effective viscosity", "", HbsphViscosityMeans, (PetscEnum)sim->visc_mean, (PetscEnum *)&sim->visc_mean, NULL));
   sim->wall_visc = HBSPH_WALL_VISC_SHEPARD;
   PetscCall(PetscOptionsEnum("-wall_viscosity", "Viscosity of wall particles: Shepard average of the fluid next to them (PHYSICS.md's reference), or that of the interacting fluid particle", "", HbsphWallViscosities, (PetscEnum)sim->wall_visc, (PetscEnum *)&sim->wall_visc, NULL));
-  sim->wall_vel = HBSPH_WALL_VEL_ZERO;
-  PetscCall(PetscOptionsEnum("-wall_velocity", "Velocity of wall particles in the viscous term and shear rate: zero (at rest, the paper) or morris (the fluid velocity extrapolated through the wall, Morris et al. 1997)", "", HbsphWallVelocities, (PetscEnum)sim->wall_vel, (PetscEnum *)&sim->wall_vel, NULL));
+  /* The operators (docs/OPERATORS.md): -operators sets the defaults of the four options after it. */
+  sim->operators = HBSPH_OPERATORS_PAPER;
+  PetscCall(PetscOptionsEnum("-operators", "Viscous operators: paper (Park & Zohdi 2019: -shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero) or accurate (corrected, pair, normalised, quadratic); the four options override it", "", HbsphOperatorSets, (PetscEnum)sim->operators, (PetscEnum *)&sim->operators, NULL));
+  {
+    const PetscBool acc = (PetscBool)(sim->operators == HBSPH_OPERATORS_ACCURATE);
+    sim->shear_gradient = acc ? HBSPH_GRADIENT_CORRECTED : HBSPH_GRADIENT_SPH;
+    sim->shear_rate     = acc ? HBSPH_SHEAR_RATE_PAIR : HBSPH_SHEAR_RATE_PARTICLE;
+    sim->visc_op        = acc ? HBSPH_VISC_OP_NORMALISED : HBSPH_VISC_OP_MORRIS;
+    sim->wall_vel       = acc ? HBSPH_WALL_VEL_QUADRATIC : HBSPH_WALL_VEL_ZERO;
+  }
+  PetscCall(PetscOptionsEnum("-shear_gradient", "Velocity gradient of the shear rate: sph (the paper), corrected (renormalised, exact for linear fields on any particle set) or deconvolved (corrected, then one van Cittert step 2 G - <G> that removes the kernel's O(h^2) smoothing)", "", HbsphShearGradients, (PetscEnum)sim->shear_gradient, (PetscEnum *)&sim->shear_gradient, NULL));
+  PetscCall(PetscOptionsEnum("-shear_rate", "Where the viscosity is evaluated: particle (mu_eff of each particle's shear rate, averaged by -visc_mean; the paper) or pair (mu_eff of the gradient at each pair's midpoint: keeps the yield surface sharp)", "", HbsphShearRateKinds, (PetscEnum)sim->shear_rate, (PetscEnum *)&sim->shear_rate, NULL));
+  PetscCall(PetscOptionsEnum("-visc_operator", "Viscous operator: morris (Morris / Shao-Lo, the paper), normalised (divided by the kernel's second moment on the particles: exact Laplacian of quadratics on a lattice) or consistent (tensor-normalised and gradient-corrected: exact for quadratics on any particle set)", "", HbsphViscOperators, (PetscEnum)sim->visc_op, (PetscEnum *)&sim->visc_op, NULL));
+  PetscCall(PetscOptionsEnum("-wall_velocity", "Velocity of wall particles in the viscous term and shear rate: zero (their own velocity, the paper), morris (the fluid velocity extrapolated linearly through the wall, Morris et al. 1997) or quadratic (the parabola through the wall velocity, the fluid particle's velocity and its normal derivative)", "", HbsphWallVelocities, (PetscEnum)sim->wall_vel, (PetscEnum *)&sim->wall_vel, NULL));
   sim->wall_beta_max = 2.0;
   PetscCall(PetscOptionsReal("-wall_beta_max", "Cap of the Morris factor beta = 1 + d_wall/d_fluid (-wall_velocity morris)", "", sim->wall_beta_max, &sim->wall_beta_max, NULL));
   PetscCheck(sim->wall_beta_max >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-wall_beta_max %g is out of range: allowed >= 1", (double)sim->wall_beta_max);
@@ -189,7 +205,8 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->kernel = HbsphKernelCreate(sim->dim, sim->h);
   sim->eta2   = (eta * sim->h) * (eta * sim->h);
   sim->eos.c0 = c0 > 0.0 ? c0 : 10.0 * PetscMax(sim->scene.u_ref, 0.1);
-  PetscCheck(sim->wall_vel == HBSPH_WALL_VEL_ZERO || (sim->terms.walls && sim->scene.wall_surface), sim->comm, PETSC_ERR_USER_INPUT, "-wall_velocity morris needs a scene with walls; scene %s has none", sim->scene.name);
+  PetscCheck(sim->wall_vel == HBSPH_WALL_VEL_ZERO || (sim->terms.walls && sim->scene.wall_surface), sim->comm, PETSC_ERR_USER_INPUT, "-wall_velocity %s needs a scene with walls; scene %s has none", HbsphWallVelocities[sim->wall_vel], sim->scene.name);
+  sim->need_R = (PetscBool)(sim->shear_gradient != HBSPH_GRADIENT_SPH || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
   PetscFunctionReturn(0);
 }
 
@@ -270,6 +287,7 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPrintf(viewer, "hbsph: scene %s, %" PetscInt_FMT "D, %" PetscInt64_FMT " fluid + %" PetscInt64_FMT " wall particles, dx %g, h %g, c0 %g\n", sim->scene.name, sim->dim, sim->n_fluid_global, sim->n_total_global - sim->n_fluid_global, (double)sim->dx, (double)sim->h, (double)sim->eos.c0));
   if (sim->scene.view) PetscCall(sim->scene.view(sim, viewer));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, wall viscosity %s, wall velocity %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], HbsphWallVelocities[sim->wall_vel], (double)sim->theta));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Operators: %s (shear gradient %s, shear rate %s, viscous operator %s, wall velocity %s)\n", HbsphOperatorSets[sim->operators], HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel]));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Terms on: continuity %s, delta-SPH %s, pressure %s, body force %s, viscosity %s, walls %s, free surface %s, shifting %s\n", T->continuity ? "yes" : "no", T->delta_sph && sim->delta > 0 ? "yes" : "no", T->pressure ? "yes" : "no", T->body_force ? "yes" : "no", T->viscosity ? "yes" : "no", T->walls ? "yes" : "no", T->free_surface ? "yes" : "no", T->shifting ? "yes" : "no"));
   if (T->shifting) PetscCall(PetscViewerASCIIPrintf(viewer, "Particle shifting: R %g, cap %g dx\n", (double)sim->shift_R, (double)sim->shift_max));
   PetscCall(HbsphDomainView(sim->D, sim->P, viewer));

@@ -115,6 +115,7 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
   if (sim->terms.pressure || sim->terms.walls) PetscCall(HbsphComputePressure(sim));
   HbsphParticlesComputeVolumes(P, sim->terms.pressure); /* rho and p are fixed for the rest of the step */
+  if (sim->terms.viscosity) PetscCall(HbsphUpdateOperatorGeometry(sim));
   if (sim->terms.shifting) PetscCall(HbsphComputeShift(sim)); /* at x^n, added to the advection below */
   if (sim->terms.continuity) {
     if (sim->terms.delta_sph) PetscCall(HbsphComputeDensityGradient(sim));
@@ -259,7 +260,10 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
     /* The viscosity of the initial state sets the first explicit viscous limit. */
     PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
     HbsphParticlesComputeVolumes(P, PETSC_FALSE);
-    if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+    if (sim->terms.viscosity) {
+      PetscCall(HbsphUpdateOperatorGeometry(sim));
+      PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+    }
     sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
     {
       PetscReal mu = 0.0;
@@ -329,7 +333,10 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1)); /* the last step changed rho: the ghosts' too */
   HbsphParticlesComputeVolumes(P, PETSC_FALSE);
-  if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  if (sim->terms.viscosity) {
+    PetscCall(HbsphUpdateOperatorGeometry(sim));
+    PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  }
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
   PetscCall(HbsphOutputSnapshot(sim));
   PetscFunctionReturn(0);

@@ -1,9 +1,12 @@
-/* Viscous acceleration, PHYSICS.md "Viscous step": a_v,i = sum_j mu_ij K_ij (u_j - u_i) with the pair
-   coefficient of viscous_pair.h. A wall particle shows its prescribed velocity U_j (at rest or moving), or
-   Morris's extrapolation of the fluid velocity relative to it, u_j - u_i = -beta (u_i - U_j)
+/* Viscous acceleration, PHYSICS.md "Viscous step" and docs/OPERATORS.md: a_v,i = sum_j mu_ij K_ij (u_j - u_i)
+   with the pair coefficient of viscous_pair.h. A wall particle shows its prescribed velocity U_j (at rest or
+   moving), or Morris's extrapolation of the fluid velocity relative to it, u_j - u_i = -beta (u_i - U_j)
    (HbsphWallBeta); its viscosity comes from the fluid next to it, not from its own one-sided shear rate
-   (HbsphPairViscosity). */
-#include <hbsph/hbsph.h>
+   (HbsphPairViscosity). The operator options of issue 14 (OptionsLoop):
+     a_v,i = sum_j c_ij (u_j - u_i)  [ - mu_i G_i s1_i for -visc_operator consistent ],
+   c_ij = K_ij w_ij mu_ij of viscous_terms.h (the pair weight of -visc_operator, the pair viscosity of
+   -shear_rate), the wall velocity of -wall_velocity (operators.h). */
+#include <hbsph/viscous_terms.h>
 
 /* Over each row's pairs within the support, without per-pair branches: a_i += (c w_j) (u_j - u_i) with
    w_j = 1 for a fluid neighbour and beta for a wall (1 at rest or moving; HbsphWallBeta with -wall_velocity
@@ -45,10 +48,33 @@ HBSPH_INLINE void ViscousLoop(const PetscInt d, const PetscBool morris, HbsphSim
   }
 }
 
+/* The operator options (any but the paper's): the pair term of HbsphViscousPair, shared with the Picard matrix. */
+HBSPH_INLINE void OptionsLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *av)
+{
+  HbsphParticles *P          = sim->P;
+  const PetscBool consistent = (PetscBool)(sim->visc_op == HBSPH_VISC_OP_CONSISTENT);
+
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal a[HBSPH_MAX_DIM] = {0, 0, 0};
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) { /* the pairs within the support */
+      HbsphViscousPairTerm t;
+      HbsphViscousPair(d, sim, i, q, u, &t);
+      for (PetscInt k = 0; k < d; k++) a[k] += t.c * t.du[k];
+    }
+    if (consistent) {
+      const PetscReal *G = &P->G[i * d * d], *s = &P->s1[i * d];
+      for (PetscInt k = 0; k < d; k++)
+        for (PetscInt b = 0; b < d; b++) a[k] -= P->mu[i] * G[k * d + b] * s[b];
+    }
+    for (PetscInt k = 0; k < d; k++) av[i * d + k] = a[k];
+  }
+}
+
 PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av)
 {
   PetscFunctionBeginUser;
-  if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_TRUE, sim, u, av);
+  if (sim->shear_rate != HBSPH_SHEAR_RATE_PARTICLE || sim->visc_op != HBSPH_VISC_OP_MORRIS || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC) HBSPH_DIM_DISPATCH(sim->P->dim, OptionsLoop, sim, u, av);
+  else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_TRUE, sim, u, av);
   else HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_FALSE, sim, u, av);
   PetscFunctionReturn(0);
 }

@@ -6,7 +6,7 @@
    weight is 1 and nrichardson with damping 1 is the paper's fixed point u <- u* + dt [...].
    Newton's method uses A as the Jacobian (Picard), as the preconditioner of the matrix-free Jacobian
    (JFNK, -snes_mf_operator), or only its diagonal (a nonlinear Jacobi sweep). */
-#include <hbsph/hbsph.h>
+#include <hbsph/viscous_terms.h>
 
 const char *const HbsphViscSolverPresets[] = {"fixedpoint", "jacobi", "picard", "newton", "HbsphViscSolverPreset", "HBSPH_VISC_SOLVER_", NULL};
 
@@ -66,9 +66,61 @@ static PetscErrorCode FormFunction(SNES snes, Vec U, Vec F, void *ctx)
   PetscFunctionReturn(0);
 }
 
-/* The Picard matrix A(u) at the viscosity of u: row i, component c,
-     A_ii = w_i + theta dt sum_j mu_ij w_i K_ij beta_ij,   A_ij = -theta dt mu_ij w_i K_ij (fluid j),
-   beta_ij = 1 for fluid j, HbsphWallBeta for wall j (1 for walls at rest). */
+/* The Picard matrix A(u) at the viscosities of u (one scalar row per particle, the same for each
+   component): with c_ij = theta dt w_i K_ij w_ij mu_ij of HbsphViscousPair (viscous_terms.h),
+     A_ii = w_i + sum_j c_ij [fluid j] + sum_j c_ij f_ij [wall j],   A_ij = -c_ij (fluid j),
+   plus, for quadratic walls and the consistent operator, the dependence of the residual on G_i = S_i R_i:
+   the residual holds G_i tau'_i, tau'_i = -sum_walls c_ij v_ij + theta dt w_i mu_i s1_i, which is
+   sum_j du0_ij V_j (grad_i W_ij . R_i tau'_i) with du0 the differences without the G_i v terms. With frozen
+   viscosities the residual is then exactly F(u) = A u - W b (ctest mpi_terms). */
+HBSPH_INLINE void PicardRow(const PetscInt d, HbsphSim sim, PetscInt i, PetscReal tdt, PetscInt *n_out, PetscInt *cols, PetscReal *vals, PetscInt rstart)
+{
+  HbsphParticles *P    = sim->P;
+  const PetscReal w    = P->rho[i] / sim->eos.rho0;
+  const PetscBool grad = (PetscBool)(sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC || sim->visc_op == HBSPH_VISC_OP_CONSISTENT);
+  PetscReal       diag = w, tau[HBSPH_MAX_DIM] = {0, 0, 0};
+  PetscInt        n    = 0;
+
+  for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+    const PetscInt       j = sim->N->idx[q];
+    HbsphViscousPairTerm t;
+    /* pairs beyond the support too (c = 0): the nonzero pattern stays that of the neighbour lists */
+    HbsphViscousPair(d, sim, i, q, P->u, &t);
+    const PetscReal c = tdt * w * t.c;
+    if (t.fluid) {
+      diag += c;
+      cols[n]   = P->row[j];
+      vals[n++] = -c;
+    } else {
+      diag += c * t.fdiag;
+      if (t.quadratic)
+        for (PetscInt a = 0; a < d; a++) tau[a] -= c * t.v[a];
+    }
+  }
+  if (grad) {
+    PetscReal Rt[HBSPH_MAX_DIM] = {0, 0, 0};
+    if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT)
+      for (PetscInt a = 0; a < d; a++) tau[a] += tdt * w * P->mu[i] * P->s1[i * d + a];
+    for (PetscInt a = 0; a < d; a++)
+      for (PetscInt b = 0; b < d; b++) Rt[a] += (sim->need_R ? P->R[i * d * d + a * d + b] : (PetscReal)(a == b)) * tau[b];
+    PetscInt m = 0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      const PetscReal F = sim->N->F[q];
+      PetscReal       rij[HBSPH_MAX_DIM];
+      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+      const PetscReal g = P->vol[j] * F * HbsphDot(d, rij, Rt); /* V_j grad_i W_ij . R_i tau'_i */
+      if (HbsphIsFluid(P, j)) {
+        vals[m++] += g;
+        diag -= g;
+      } else diag -= g * HbsphWallFactor(sim, i, j);
+    }
+  }
+  cols[n]   = rstart + i;
+  vals[n++] = diag;
+  *n_out    = n;
+}
+
 static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
 {
   HbsphSim        sim = vs->sim;
@@ -86,23 +138,9 @@ static PetscErrorCode AssemblePicard(HbsphViscousSolver vs, Mat A)
   /* One row at a time (the operator acts on each component alike): the neighbours' couplings, then the
      diagonal, set with one MatSetValues per scalar row. */
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    const PetscReal w    = P->rho[i] / sim->eos.rho0;
-    PetscReal       diag = w;
-    PetscInt        n    = 0;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM];
-      const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
-      const PetscReal F  = sim->N->F[q];
-      const PetscReal c  = tdt * HbsphPairViscosity(sim, i, j) * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
-      if (HbsphIsFluid(P, j)) {
-        diag += c;
-        cols[n]   = P->row[j];
-        vals[n++] = -c;
-      } else diag += c * HbsphWallBeta(sim, i, j);
-    }
-    cols[n]   = vs->rstart + i;
-    vals[n++] = diag;
+    PetscInt n;
+    if (d == 2) PicardRow(2, sim, i, tdt, &n, cols, vals, vs->rstart);
+    else PicardRow(3, sim, i, tdt, &n, cols, vals, vs->rstart);
     for (PetscInt k = 0; k < d; k++) {
       const PetscInt row = (vs->rstart + i) * d + k;
       for (PetscInt m = 0; m < n; m++) ccols[m] = cols[m] * d + k;
@@ -194,7 +232,8 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
   PetscCall(MatSetType(vs->A, MATAIJ));
   PetscCall(MatSeqAIJSetPreallocation(vs->A, 0, dnnz));
   PetscCall(MatMPIAIJSetPreallocation(vs->A, 0, dnnz, 0, onnz));
-  PetscCall(MatSetOption(vs->A, MAT_SYMMETRIC, sim->visc_mean == HBSPH_VISC_MEAN_ARITHMETIC || sim->visc_mean == HBSPH_VISC_MEAN_HARMONIC ? PETSC_TRUE : PETSC_FALSE));
+  /* Symmetric for equal masses unless the residual depends on G_i (quadratic walls, the consistent operator). */
+  PetscCall(MatSetOption(vs->A, MAT_SYMMETRIC, HbsphViscousOperatorSymmetric(sim)));
   PetscCall(MatSetOption(vs->A, MAT_SYMMETRY_ETERNAL, PETSC_FALSE));
   PetscCall(PetscFree2(dnnz, onnz));
 
@@ -228,7 +267,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     case HBSPH_VISC_SOLVER_PICARD:
       PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
       PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
-      PetscCall(KSPSetType(ksp, KSPCG));
+      PetscCall(KSPSetType(ksp, HbsphViscousOperatorSymmetric(sim) ? KSPCG : KSPGMRES));
       PetscCall(PCSetType(pc, PCGAMG));
       break;
     case HBSPH_VISC_SOLVER_NEWTON:

@@ -5,6 +5,7 @@
 #include <hbsph/eos.h>
 #include <hbsph/rheology.h>
 #include <hbsph/viscous_pair.h>
+#include <hbsph/operators.h>
 #include <hbsph/particles.h>
 #include <hbsph/domain.h>
 #include <hbsph/neighbours.h>
@@ -19,10 +20,14 @@ extern const char *const HbsphViscousSchemes[];
 extern const char *const HbsphViscosityMeans[];
 typedef enum { HBSPH_WALL_VISC_SHEPARD, HBSPH_WALL_VISC_PAIR } HbsphWallViscosity;
 extern const char *const HbsphWallViscosities[];
-typedef enum { HBSPH_WALL_VEL_ZERO, HBSPH_WALL_VEL_MORRIS } HbsphWallVelocity;
 typedef enum { HBSPH_INTEGRATOR_SYMPLECTIC, HBSPH_INTEGRATOR_EULER } HbsphIntegrator;
 extern const char *const HbsphIntegrators[];
-extern const char *const HbsphWallVelocities[];
+extern const char *const HbsphWallVelocities[]; /* HbsphWallVelocity, operators.h */
+extern const char *const HbsphShearGradients[];
+extern const char *const HbsphShearRateKinds[];
+extern const char *const HbsphViscOperators[];
+typedef enum { HBSPH_OPERATORS_PAPER, HBSPH_OPERATORS_ACCURATE } HbsphOperatorSet;
+extern const char *const HbsphOperatorSets[];
 
 /* The terms a scene needs; the time loop computes only those. */
 typedef struct {
@@ -57,6 +62,11 @@ struct _n_HbsphSim {
   HbsphWallViscosity  wall_visc;
   HbsphWallVelocity   wall_vel;
   PetscReal           wall_beta_max; /* cap of the Morris factor */
+  HbsphOperatorSet    operators;     /* the preset the four operator options below default to */
+  HbsphShearGradient  shear_gradient;
+  HbsphShearRateKind  shear_rate;
+  HbsphViscOperator   visc_op;
+  PetscBool           need_R;        /* the gradient matrix R_i differs from I (corrected gradient, quadratic walls) */
   PetscInt            wall_layers;   /* rows of wall (ghost) particles a scene puts behind each wall surface */
   PetscReal           eta2;  /* (eta h)^2 in the viscous denominator */
   PetscReal           delta; /* delta-SPH coefficient */
@@ -136,6 +146,29 @@ static inline PetscReal HbsphWallBeta(HbsphSim sim, PetscInt i, PetscInt j)
   if (sim->wall_vel == HBSPH_WALL_VEL_ZERO) return 1.0;
   return HbsphMorrisBeta(HbsphWallPlaneDistance(d, &P->wnormal[j * d], P->woffset[j], &P->x[i * d]), P->wdist[j], sim->wall_beta_max);
 }
+
+/* The geometry of fluid particle i and wall particle j the wall extrapolations use: d_i, i's distance from
+   the tangent plane of j's wall surface (HbsphWallPlaneDistance), d_j = j's distance behind the surface,
+   and n, the surface's normal into the fluid (-wnormal_j). */
+static inline PetscReal HbsphWallPairGeometry(HbsphSim sim, PetscInt i, PetscInt j, PetscReal *n)
+{
+  const HbsphParticles *P = sim->P;
+  const PetscInt        d = P->dim;
+  for (PetscInt k = 0; k < d; k++) n[k] = -P->wnormal[j * d + k];
+  return HbsphWallPlaneDistance(d, &P->wnormal[j * d], P->woffset[j], &P->x[i * d]);
+}
+
+/* f of the wall difference u_j - u_i = -f (u_i - U_j) (+ G_i v for quadratic walls), operators.h:
+   1 for walls with their own velocity, beta Morris, beta^2 quadratic. */
+static inline PetscReal HbsphWallFactor(HbsphSim sim, PetscInt i, PetscInt j)
+{
+  return HbsphWallDiffFactor(sim->wall_vel, HbsphWallBeta(sim, i, j));
+}
+
+/* operators.c: the per-step matrices of the operator options (R_i, n_i, A_i, s1_i, the interpolation of
+   -shear_gradient deconvolved), from positions, volumes and densities; call whenever those change (once
+   per step after the volumes). */
+PetscErrorCode HbsphUpdateOperatorGeometry(HbsphSim sim);
 
 /* The wall geometry of the local wall particles (owned and ghosts) from the scene: distance to the wall
    surface, its normal and the tangent plane's offset. Walls do not move, so once per rebuild. */

@@ -39,6 +39,13 @@ typedef struct {
   PetscReal *wnormal; /* walls: unit normal of the wall surface, from the fluid into the wall, dim */
   PetscReal *woffset; /* walls: offset c of the surface's tangent plane {y : wnormal . y = c} */
   PetscReal *dr;      /* particle shifting displacement of this step, dim */
+  PetscReal *G;       /* velocity gradient d u_a / d x_b, dim*dim (owned fluid; ghosts too with -shear_rate pair) */
+  PetscReal *R;       /* gradient matrix, G = S R (operators.h), dim*dim, owned fluid */
+  PetscReal *Gs;      /* the shear rate's gradient 2 G - <G> of -shear_gradient deconvolved, dim*dim */
+  PetscReal *mls;     /* its interpolation: b_i (dim) and 1/s_i, HBSPH_MAX_DIM + 1 */
+  PetscReal *nlap;    /* second moment n_i of -visc_operator normalised (owned fluid and ghosts) */
+  PetscReal *acons;   /* A_i of -visc_operator consistent, HBSPH_SYM_MAX */
+  PetscReal *s1;      /* sum_j K_ij (A_i : e e) r_ji of -visc_operator consistent, dim */
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;
 

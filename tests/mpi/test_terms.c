@@ -6,9 +6,15 @@
       the force of the walls alone (fluid-fluid pairs cancel);
    4. the Picard matrix reproduces the residual for frozen viscosity: A(u) u - W b - g = F(u), g the forcing
       of the walls' prescribed velocities, summed pair by pair here (zero for walls at rest; with
-      -test_moving_walls every wall particle slides along x with a velocity of its own).
+      -test_moving_walls every wall particle slides along x with a velocity of its own; the paper's
+      operators only: the accurate ones' moving walls are checked by 6);
+   and for the operator options (-operators, -shear_gradient, -shear_rate, -visc_operator, -wall_velocity):
+   5. on the lattice, a quadratic no-slip flow: the gradient is exact (corrected gradient with quadratic
+      walls) and the normalised and consistent operators give k Lap u exactly (Newtonian k);
+   6. on disordered particles, Couette flow (upper walls moving): the corrected gradient is exact, every
+      pair shear rate equals the shear, and the viscous acceleration vanishes (Morris and quadratic walls).
    Values that depend on a particle are functions of its global id, so ghosts agree with their owners. */
-#include <hbsph/hbsph.h>
+#include <hbsph/viscous_terms.h>
 
 static PetscReal Hash01(PetscReal gid, PetscInt salt)
 {
@@ -21,12 +27,22 @@ static PetscReal Hash01(PetscReal gid, PetscInt salt)
 
 static int       failures     = 0;
 static PetscBool moving_walls = PETSC_FALSE;
+static PetscReal body_x       = 0.0; /* the scene's body force along x, kept before TestUniformPressure zeroes it */
 
 /* A wall particle's prescribed velocity: at rest, or (-test_moving_walls) sliding along x, tangentially. */
 static void WallVelocity(const HbsphParticles *P, PetscInt i, PetscReal *u)
 {
   for (PetscInt k = 0; k < P->dim; k++) u[k] = 0.0;
   if (moving_walls) u[0] = 2.0 * Hash01(P->gid[i], 31) - 1.0;
+}
+
+/* The channel height (the Poiseuille scene's -height, default 0.5 m: the scene keeps it to itself). */
+static PetscReal HbsphTestHeight(HbsphSim sim)
+{
+  PetscReal H = 0.5;
+  (void)sim;
+  PetscCallAbort(PETSC_COMM_WORLD, PetscOptionsGetReal(NULL, NULL, "-height", &H, NULL));
+  return H;
 }
 #define CHECK(cond, ...) \
   do { \
@@ -41,6 +57,171 @@ static PetscErrorCode Refresh(HbsphSim sim)
 {
   PetscFunctionBeginUser;
   PetscCall(HbsphSimRebuild(sim));
+  PetscFunctionReturn(0);
+}
+
+/* Velocities of every local particle from a field of position (walls included: their prescribed velocity),
+   uniform density, volumes and the operators' per-step matrices, then the gradient and viscosities. */
+static PetscErrorCode SetField(HbsphSim sim, void (*field)(HbsphSim, const PetscReal *, PetscReal *, PetscReal *))
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) {
+    P->rho[i] = sim->eos.rho0;
+    field(sim, &P->x[i * d], &P->u[i * d], NULL);
+  }
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  PetscCall(HbsphUpdateOperatorGeometry(sim));
+  PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  PetscFunctionReturn(0);
+}
+
+/* u = A y (H - y) (1, 0.3, 0.2) in the fluid: zero on both walls (and their particles at rest), Lap u = -2 A (1, 0.3, 0.2), du_a/dy = A (H - 2y) (...). */
+static void Quadratic(HbsphSim sim, const PetscReal *x, PetscReal *u, PetscReal *G)
+{
+  const PetscReal H = HbsphTestHeight(sim), A = 2.0, c[3] = {1.0, 0.3, 0.2};
+  for (PetscInt a = 0; a < sim->dim; a++) {
+    u[a] = x[1] <= 0.0 || x[1] >= H ? 0.0 : A * x[1] * (H - x[1]) * c[a]; /* walls: at rest */
+    if (G)
+      for (PetscInt b = 0; b < sim->dim; b++) G[a * sim->dim + b] = b == 1 ? A * (H - 2.0 * x[1]) * c[a] : 0.0;
+  }
+}
+
+/* Couette: u = (S y, 0.4 S y, 0); the upper walls move with (S H, 0.4 S H, 0), the lower ones rest. */
+static void Couette(HbsphSim sim, const PetscReal *x, PetscReal *u, PetscReal *G)
+{
+  const PetscReal S = 1.7, H = HbsphTestHeight(sim), y = x[1] < 0.0 ? 0.0 : (x[1] > H ? H : x[1]);
+  for (PetscInt a = 0; a < sim->dim; a++) u[a] = 0.0;
+  u[0] = S * y;
+  u[1] = 0.4 * S * y;
+  if (G) {
+    for (PetscInt k = 0; k < sim->dim * sim->dim; k++) G[k] = 0.0;
+    G[0 * sim->dim + 1] = S;
+    G[1 * sim->dim + 1] = 0.4 * S;
+  }
+}
+
+/* The largest error of the gradient of the owned fluid particles against the field's. */
+static PetscReal GradientError(HbsphSim sim, void (*field)(HbsphSim, const PetscReal *, PetscReal *, PetscReal *))
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       worst = 0.0, u[3], G[9];
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    field(sim, &P->x[i * d], u, G);
+    for (PetscInt k = 0; k < d * d; k++) worst = PetscMax(worst, PetscAbsReal(P->G[i * d * d + k] - G[k]));
+  }
+  return worst;
+}
+
+static PetscErrorCode TestQuadraticLattice(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       loc[2] = {0, 0}, glob[2], lap[3], u[3];
+
+  PetscFunctionBeginUser;
+  if (sim->wall_vel != HBSPH_WALL_VEL_QUADRATIC || sim->visc_op == HBSPH_VISC_OP_MORRIS || strcmp(sim->rheology_name, "newtonian")) PetscFunctionReturn(0);
+  PetscCall(SetField(sim, Quadratic));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  Quadratic(sim, P->x, u, NULL);
+  for (PetscInt a = 0; a < d; a++) lap[a] = -2.0 * 2.0 * (a == 0 ? 1.0 : (a == 1 ? 0.3 : 0.2)) * sim->rheo.k / sim->eos.rho0;
+  loc[0] = sim->shear_gradient != HBSPH_GRADIENT_SPH ? GradientError(sim, Quadratic) : 0.0;
+  for (PetscInt i = 0; i < P->n_fluid; i++)
+    for (PetscInt a = 0; a < d; a++) loc[1] = PetscMax(loc[1], PetscAbsReal(P->av[i * d + a] - lap[a]));
+  PetscCall(MPIU_Allreduce(loc, glob, 2, MPIU_REAL, MPIU_MAX, sim->comm));
+  /* exact up to round-off: sums of ~30 terms of size k |u| / dx^2 ~ 100 |Lap u| (1e-11 relative to |Lap u| = 2) */
+  CHECK(glob[0] < 1e-11, "quadratic flow on the lattice: gradient off by %g (tol 1e-11)", (double)glob[0]);
+  CHECK(glob[1] < 1e-10, "quadratic flow on the lattice: viscous acceleration off k Lap u by %g (tol 1e-10)", (double)glob[1]);
+  PetscCall(PetscPrintf(sim->comm, "quadratic no-slip flow on the lattice: max gradient error %.3e, max |a_v - k Lap u| %.3e (|k Lap u| = %.3g)\n", (double)glob[0], (double)glob[1], (double)PetscAbsReal(lap[0])));
+  (void)u;
+  PetscFunctionReturn(0);
+}
+
+/* The steady state of the same operators computed independently (scripts/lattice_reference.py --csv: y, u_x
+   of each fluid row) must make the residual a_v + b vanish on the lattice: the C operators and the particle
+   model agree. */
+static PetscErrorCode TestLatticeSteady(HbsphSim sim, const char *csv)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       ys[1024], us[1024], loc = 0.0, glob;
+  PetscInt        n = 0, missing = 0, gmissing;
+  FILE           *fp;
+  char            line[256];
+
+  PetscFunctionBeginUser;
+  fp = fopen(csv, "r");
+  PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "cannot open %s", csv);
+  while (fgets(line, sizeof line, fp) && n < 1024) {
+    double y, u;
+    if (sscanf(line, "%lf,%lf", &y, &u) == 2) ys[n] = y, us[n++] = u;
+  }
+  fclose(fp);
+  for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) {
+    PetscInt k = -1;
+    P->rho[i] = sim->eos.rho0;
+    for (PetscInt a = 0; a < d; a++) P->u[i * d + a] = 0.0;
+    if (!HbsphIsFluid(P, i)) continue;
+    for (PetscInt m = 0; m < n; m++)
+      if (PetscAbsReal(ys[m] - P->x[i * d + 1]) < 1e-6 * sim->dx) k = m;
+    if (k < 0) missing++;
+    else P->u[i * d] = us[k];
+  }
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  PetscCall(HbsphUpdateOperatorGeometry(sim));
+  PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  const PetscReal b = body_x; /* the body force along x (TestUniformPressure zeroed sim->body) */
+  for (PetscInt i = 0; i < P->n_fluid; i++)
+    for (PetscInt a = 0; a < d; a++) loc = PetscMax(loc, PetscAbsReal(P->av[i * d + a] + (a == 0 ? b : 0.0)));
+  PetscCall(MPIU_Allreduce(&loc, &glob, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+  PetscCall(MPIU_Allreduce(&missing, &gmissing, 1, MPIU_INT, MPI_SUM, sim->comm));
+  CHECK(gmissing == 0, "%" PetscInt_FMT " fluid particles are on no row of %s", gmissing, csv);
+  /* the model stops its Picard iteration at a relative change of 1e-12, which leaves a residual of 3e-12
+     (11 rows) to 4e-10 (21 rows) of the body force; the 15 printed digits of u, times K mu ~ 2/dx^2 x 516 in
+     the plug, add ~1e-11: bound 1e-8 of the body force (measured 8e-12 and 4e-10) */
+  CHECK(glob < 1e-8 * b, "the lattice model's steady state leaves a residual %g of the body force %g here (tol 1e-8)", (double)glob, (double)b);
+  PetscCall(PetscPrintf(sim->comm, "lattice model's steady state (%s, %" PetscInt_FMT " rows): max |a_v + b| = %.3e (body force %g)\n", csv, n, (double)glob, (double)b));
+  PetscFunctionReturn(0);
+}
+
+static PetscErrorCode TestCouetteDisordered(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       loc[3] = {0, 0, 0}, glob[3];
+
+  PetscFunctionBeginUser;
+  if (sim->wall_vel == HBSPH_WALL_VEL_ZERO || sim->shear_gradient == HBSPH_GRADIENT_SPH) PetscFunctionReturn(0);
+  PetscCall(SetField(sim, Couette));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  loc[0] = GradientError(sim, Couette);
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal mag = 0.0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      HbsphViscousPairTerm t;
+      if (sim->N->F[q] == 0.0) continue;
+      if (d == 2) HbsphViscousPair(2, sim, i, q, P->u, &t);
+      else HbsphViscousPair(3, sim, i, q, P->u, &t);
+      for (PetscInt a = 0; a < d; a++) mag += PetscAbsReal(t.c * t.du[a]);
+      if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) loc[2] = PetscMax(loc[2], PetscAbsReal(t.gd - 1.7 * PetscSqrtReal(1.32)));
+    }
+    for (PetscInt a = 0; a < d; a++) loc[1] = PetscMax(loc[1], PetscAbsReal(P->av[i * d + a]) / mag);
+  }
+  PetscCall(MPIU_Allreduce(loc, glob, 3, MPIU_REAL, MPIU_MAX, sim->comm));
+  /* round-off: the gradient of a linear field (1e-10 of |G| = 1.8, as the density gradient above); the
+     acceleration relative to the sum of the pair terms' magnitudes (1e-12); the pair shear rates against
+     gd = sqrt(2 D:D) = S sqrt(1 + 2 0.4^2) = 1.953 (1e-10). Needs -wall_beta_max >= 4 (1 + d_j/d_i is up to
+     3.9 for the disordered first row: a capped beta is not exact). */
+  CHECK(glob[0] < 1e-10, "Couette flow on disordered particles: gradient off by %g (tol 1e-10)", (double)glob[0]);
+  /* only the consistent operator is exact for linear fields on disordered particles (the others keep the
+     first moment of the neighbourhood, sum_j K_ij r_ji != 0: measured 0.24 of the sum of pair magnitudes) */
+  if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) CHECK(glob[1] < 1e-12, "Couette flow on disordered particles: viscous acceleration %g of the sum of pair magnitudes (tol 1e-12)", (double)glob[1]);
+  CHECK(glob[2] < 1e-10, "Couette flow on disordered particles: pair shear rate off by %g (tol 1e-10)", (double)glob[2]);
+  PetscCall(PetscPrintf(sim->comm, "Couette flow on disordered particles: max gradient error %.3e, max |a_v| / sum |pair terms| %.3e, max pair shear-rate error %.3e\n", (double)glob[0], (double)glob[1], (double)glob[2]));
   PetscFunctionReturn(0);
 }
 
@@ -126,6 +307,12 @@ static PetscErrorCode TestMomentum(HbsphSim sim)
   }
   sim->terms.body_force = PETSC_FALSE;
   HbsphParticlesComputeVolumes(P, PETSC_TRUE);
+  PetscCall(HbsphUpdateOperatorGeometry(sim));
+  if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC) {
+    /* the pair viscosities (and the quadratic walls) need the gradient; particle viscosities stay random */
+    PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+    for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) P->mu[i] = 0.1 + Hash01(P->gid[i], 12);
+  }
   PetscCall(HbsphComputePressureAcceleration(sim));
   PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
   for (PetscInt i = 0; i < P->n_fluid; i++) {
@@ -140,14 +327,16 @@ static PetscErrorCode TestMomentum(HbsphSim sim)
       const PetscReal F  = sim->N->F[q];
       const PetscReal fp = P->mass[i] * P->mass[j] * (P->p[i] / PetscSqr(P->rho[i]) + P->p[j] / PetscSqr(P->rho[j])) * F;
       loc[3 * HBSPH_MAX_DIM] += PetscAbsReal(fp) * PetscSqrtReal(r2);
+      HbsphViscousPairTerm t;
+      if (d == 2) HbsphViscousPair(2, sim, i, q, P->u, &t);
+      else HbsphViscousPair(3, sim, i, q, P->u, &t);
       if (HbsphIsFluid(P, j)) {
-        loc[3 * HBSPH_MAX_DIM + 1] += PetscAbsReal(P->mass[i] * P->mu[i] * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2));
+        loc[3 * HBSPH_MAX_DIM + 1] += PetscAbsReal(P->mass[i] * t.c);
         continue;
       }
-      const PetscReal cv = P->mass[i] * HbsphPairViscosity(sim, i, j) * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
       for (PetscInt k = 0; k < d; k++) {
-        loc[k] -= -fp * rij[k];                                 /* wall on fluid, pressure */
-        loc[HBSPH_MAX_DIM + k] -= cv * (-HbsphWallBeta(sim, i, j) * (P->u[i * d + k] - P->u[j * d + k])); /* wall on fluid, viscous */
+        loc[k] -= -fp * rij[k];                                  /* wall on fluid, pressure */
+        loc[HBSPH_MAX_DIM + k] -= P->mass[i] * t.c * t.du[k]; /* wall on fluid, viscous (the shared pair term) */
       }
     }
   }
@@ -156,7 +345,8 @@ static PetscErrorCode TestMomentum(HbsphSim sim)
     const PetscReal ep = PetscAbsReal(glob[k]) / glob[3 * HBSPH_MAX_DIM], ev = PetscAbsReal(glob[HBSPH_MAX_DIM + k]) / glob[3 * HBSPH_MAX_DIM + 1];
     /* fluid-fluid pairs cancel exactly in exact arithmetic: round-off relative to the sum of magnitudes */
     CHECK(ep < 1e-13, "pressure: fluid-fluid momentum residue %g (tol 1e-13)", (double)ep);
-    CHECK(ev < 1e-13, "viscous (uniform density): fluid-fluid momentum residue %g (tol 1e-13)", (double)ev);
+    /* the consistent operator is not conservative (its pair weights A_i : e e and the G_i s1_i term) */
+    if (sim->visc_op != HBSPH_VISC_OP_CONSISTENT) CHECK(ev < 1e-13, "viscous (uniform density): fluid-fluid momentum residue %g (tol 1e-13)", (double)ev);
     PetscCall(PetscPrintf(sim->comm, "momentum, component %" PetscInt_FMT ": pressure residue %.3e, viscous residue %.3e (relative to the sum of pair magnitudes)\n", k, (double)ep, (double)ev));
   }
   PetscFunctionReturn(0);
@@ -173,6 +363,8 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
   PetscScalar    *u;
 
   PetscFunctionBeginUser;
+  /* with quadratic walls or the consistent operator, U_j also enters through G_i: g is not the sum below */
+  PetscCheck(!moving_walls || (sim->wall_vel != HBSPH_WALL_VEL_QUADRATIC && sim->visc_op != HBSPH_VISC_OP_CONSISTENT), sim->comm, PETSC_ERR_SUP, "-test_moving_walls needs -wall_velocity zero|morris and -visc_operator morris|normalised");
   for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) {
     P->rho[i] = sim->eos.rho0 * (1.0 + 0.01 * (Hash01(P->gid[i], 21) - 0.5));
     if (HbsphIsFluid(P, i))
@@ -181,6 +373,7 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
   }
   sim->dt = 1e-3;
   HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  PetscCall(HbsphUpdateOperatorGeometry(sim));
   PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphViscousSolverPrepare(sim->vs));
   PetscCall(HbsphViscousSolverGetObjects(sim->vs, &snes, &U, &B, &A));
@@ -200,11 +393,13 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
       const PetscReal w = P->rho[i] / sim->eos.rho0;
       PetscReal       g[HBSPH_MAX_DIM] = {0, 0, 0};
       for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-        const PetscInt j = sim->N->idx[q];
-        PetscReal      rij[HBSPH_MAX_DIM];
+        const PetscInt       j = sim->N->idx[q];
+        HbsphViscousPairTerm t;
         if (HbsphIsFluid(P, j)) continue;
-        const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
-        const PetscReal c  = sim->theta * sim->dt * w * HbsphPairViscosity(sim, i, j) * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], sim->N->F[q], r2, sim->eta2) * HbsphWallBeta(sim, i, j);
+        /* walls at rest or Morris: the pair term is c (U_j - u_i), c = mu_ij K_ij beta_ij w_ij */
+        if (d == 2) HbsphViscousPair(2, sim, i, q, P->u, &t);
+        else HbsphViscousPair(3, sim, i, q, P->u, &t);
+        const PetscReal c = sim->theta * sim->dt * w * t.c;
         for (PetscInt k = 0; k < d; k++) g[k] += c * P->u[j * d + k];
       }
       for (PetscInt k = 0; k < d; k++) u[i * d + k] -= w * b[i * d + k] + g[k] + f[i * d + k];
@@ -232,14 +427,28 @@ int main(int argc, char **argv)
   HbsphSim sim;
 
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
-  PetscCall(PetscOptionsInsertString(NULL, "-ny 11 -visc_solver picard -skin 0.3"));
+  {
+    PetscBool has_ny;
+    PetscCall(PetscOptionsHasName(NULL, NULL, "-ny", &has_ny));
+    PetscCall(PetscOptionsInsertString(NULL, "-visc_solver picard -skin 0.3"));
+    if (!has_ny) PetscCall(PetscOptionsInsertString(NULL, "-ny 11")); /* the default layout; -ny N to change it */
+  }
   PetscCall(PetscOptionsGetBool(NULL, NULL, "-test_moving_walls", &moving_walls, NULL));
   PetscCall(HbsphSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(HbsphSimSetFromOptions(sim));
   PetscCall(HbsphSimSetUp(sim));
+  body_x = sim->body[0];
   PetscCall(TestUniformPressure(sim));
+  PetscCall(TestQuadraticLattice(sim));
+  {
+    char      csv[PETSC_MAX_PATH_LEN];
+    PetscBool set;
+    PetscCall(PetscOptionsGetString(NULL, NULL, "-lattice_csv", csv, sizeof csv, &set));
+    if (set) PetscCall(TestLatticeSteady(sim, csv));
+  }
   PetscCall(Disorder(sim));
   PetscCall(TestLinearGradient(sim));
+  PetscCall(TestCouetteDisordered(sim));
   PetscCall(TestMomentum(sim));
   PetscCall(TestPicardConsistency(sim));
   PetscCall(HbsphSimDestroy(&sim));

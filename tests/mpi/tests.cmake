@@ -29,3 +29,11 @@ hbsph_mpi_test(mpi_terms_moving_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2
 # This core's limits (flop/s, triad bandwidth, gathers, square roots) for scripts/bench_phases.sh; not a test.
 add_executable(bench_core ${CMAKE_CURRENT_SOURCE_DIR}/mpi/bench_core.c)
 target_link_libraries(bench_core PRIVATE hbsph_core)
+# ... with the operator options of issue 14 (docs/OPERATORS.md): the quadratic no-slip flow on the lattice
+# (exact gradient and k Lap u), Couette flow on disordered particles (exact gradient and pair shear rates;
+# a_v = 0 for the consistent operator), momentum and the Picard matrix against the residual (its
+# G-dependent, non-symmetric part included). -wall_beta_max 10: beta = 1 + d_j/d_i uncapped (exactness).
+hbsph_mpi_test(mpi_terms_accurate_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -rheology newtonian -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_consistent_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -rheology newtonian -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_accurate_hb_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 1 -operators accurate -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_pair_morris_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -wall_velocity morris -visc_operator consistent -wall_beta_max 10)

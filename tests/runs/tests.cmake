@@ -56,6 +56,44 @@ hbsph_run_test(run_newtonian_morris_ny21 2 CHECKS --max err_l2_rel=0.007 --equal
   ARGS ${BENCH} -ny 21 -rheology newtonian -wall_velocity morris)
 hbsph_run_test(bad_wall_beta_max 2 CHECKS "--fail=-wall_beta_max 0\\.5: allowed >= 1" ARGS ${BENCH} -wall_velocity morris -wall_beta_max 0.5)
 
+# The operator options of issue 14 (docs/OPERATORS.md). The C operators at the steady state of the particle
+# model of the same operators (scripts/lattice_reference.py, independent): the residual a_v + b must vanish
+# on the lattice (1e-8 of the body force; measured 8e-11), for HB (pair shear rates, quadratic walls) at 11
+# and 21 rows, for the consistent operator and the Morris walls with pair shear rates at 11 rows, and for the
+# deconvolved gradient at 21 rows.
+foreach(c "accurate_ny11:--ny 11 --operators accurate:-ny 11 -operators accurate"
+          "accurate_ny21:--ny 21 --operators accurate:-ny 21 -operators accurate"
+          "consistent_ny11:--ny 11 --operators accurate --operator consistent:-ny 11 -operators accurate -visc_operator consistent"
+          "pairmorris_ny11:--ny 11 --operators accurate --wall-velocity morris:-ny 11 -operators accurate -wall_velocity morris"
+          "deconvolved_ny21:--ny 21 --operators accurate --gradient deconvolved:-ny 21 -operators accurate -shear_gradient deconvolved")
+  string(REPLACE ":" ";" parts "${c}")
+  list(GET parts 0 tag)
+  list(GET parts 1 model)
+  list(GET parts 2 opts)
+  separate_arguments(model)
+  separate_arguments(opts)
+  add_test(NAME lattice_reference_${tag} COMMAND ${SYSTEM_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/lattice_reference.py ${model}
+    --fluid HB --csv ${HBSPH_RUN_OUT}/lattice_${tag}.csv)
+  set_tests_properties(lattice_reference_${tag} PROPERTIES LABELS run FIXTURES_SETUP lattice_${tag})
+  hbsph_mpi_test(mpi_lattice_steady_${tag} ${CMAKE_SOURCE_DIR}/tests/mpi/test_terms.c 2 ${opts} -wall_beta_max 10
+    -lattice_csv ${HBSPH_RUN_OUT}/lattice_${tag}.csv)
+  set_tests_properties(mpi_lattice_steady_${tag} PROPERTIES FIXTURES_REQUIRED lattice_${tag})
+endforeach()
+# The whole run with the accurate operators at 11 rows (to t = 3, where the error has settled: 0.0196-0.0210
+# from t = 2.3 to 10): against the exact profile (the model gives 0.0190; measured 0.0211: bound 0.025) and
+# the model row by row (measured 3.5e-3 of u_max, from the particles' motion and weak compressibility, which
+# the sharp plug feels more than the paper's operators (5.2e-4); 8e-4 at 21 rows: bound 5e-3).
+hbsph_run_test(run_hb_accurate_ny11 2 CHECKS --max err_l2_rel=0.025 --equal status=\"ok\" --equal operators=\"accurate\"
+  --lattice ${HBSPH_RUN_OUT}/lattice_accurate_ny11.csv 5e-3
+  ARGS ${BENCH} -ny 11 -operators accurate -t_final 3 -steady_tol 0 FIXTURES_REQUIRED lattice_accurate_ny11)
+# Newtonian channel with the accurate operators: exact on the lattice (the model: 1e-14); the run's floor
+# from weak compressibility and the particles' motion: measured 5.9e-4 at 21 rows (paper's operators 0.027,
+# Morris walls 0.0054): bound 1e-3.
+hbsph_run_test(run_newtonian_accurate_ny21 2 CHECKS --max err_l2_rel=1e-3 --equal steady=true
+  ARGS ${BENCH} -ny 21 -rheology newtonian -operators accurate)
+hbsph_run_test(bad_operators 2 CHECKS "--fail=-operators" ARGS ${BENCH} -operators nope)
+hbsph_run_test(bad_visc_operator 2 CHECKS "--fail=-visc_operator" ARGS ${BENCH} -visc_operator nope)
+
 # The paper's literal fixed point at the convective time step: it must fail and say so (PHYSICS.md: it
 # contracts only below the explicit viscous limit), leaving the last good state written.
 hbsph_run_test(run_hb_fixedpoint_fails 2 CHECKS "--diverge=viscous solve failed.*explicit viscous limit"

@@ -1,0 +1,79 @@
+/* One pair of the viscous operator as the residual (viscous.c) and the Picard matrix (viscous_solver.c)
+   both use it, so that they agree to round-off (ctest mpi_terms*): a_v,i = sum_j c_ij du_ij [- mu_i G_i s1_i],
+   c_ij = K_ij w_ij mu_ij, with the options' pair weight w_ij (morris 1, normalised 2/(n_i + n_j), consistent
+   A_i : e e), pair viscosity mu_ij (the mean of the particles' or -shear_rate pair's midpoint value) and wall
+   difference (operators.h). */
+#pragma once
+#include <hbsph/hbsph.h>
+#include <hbsph/shear.h>
+
+/* Is the Picard matrix symmetric (for equal masses)? Not when the residual depends on G_i (quadratic
+   walls, the consistent operator). */
+static inline PetscBool HbsphViscousOperatorSymmetric(HbsphSim sim)
+{
+  return (PetscBool)(sim->wall_vel != HBSPH_WALL_VEL_QUADRATIC && sim->visc_op != HBSPH_VISC_OP_CONSISTENT);
+}
+
+/* The paper's operators (with the Morris walls)? They keep the specialised pair loops of rheology.c and
+   viscous.c; any other set takes the loops of the operator options. */
+static inline PetscBool HbsphOperatorsArePaper(HbsphSim sim)
+{
+  return (PetscBool)(sim->shear_gradient == HBSPH_GRADIENT_SPH && sim->shear_rate == HBSPH_SHEAR_RATE_PARTICLE && sim->visc_op == HBSPH_VISC_OP_MORRIS && sim->wall_vel != HBSPH_WALL_VEL_QUADRATIC);
+}
+
+typedef struct {
+  PetscReal c;                 /* the pair's part of a_v,i is c du: K_ij w_ij mu_ij (walls at rest or Morris: times f) */
+  PetscReal f;                 /* walls: u_j - u_i = -f (u_i - U_w) [+ G_i v] */
+  PetscReal fdiag;             /* the coefficient of u_i in c du is -c fdiag: 1, or beta^2 for quadratic walls */
+  PetscReal v[HBSPH_MAX_DIM];  /* quadratic walls: v_ij */
+  PetscReal du[HBSPH_MAX_DIM]; /* u_j - u_i (walls at rest or Morris: U_w - u_i, f being in c) */
+  PetscReal gd, mu;            /* the pair's shear rate (-shear_rate pair; else -1) and viscosity mu_ij */
+  PetscBool fluid, quadratic;
+} HbsphViscousPairTerm;
+
+/* The pair (i, j = N->idx[q]) at the velocities u (owned + ghosts; G_i, and G_j for -shear_rate pair,
+   current). d: the dimension (a constant after the dispatch). */
+HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt q, const PetscReal *u, HbsphViscousPairTerm *t)
+{
+  const HbsphParticles *P = sim->P;
+  const PetscInt        j = sim->N->idx[q];
+  PetscReal             rij[HBSPH_MAX_DIM], rji[HBSPH_MAX_DIM], n[HBSPH_MAX_DIM], beta = 1.0, mu, w = 1.0, d_i = 0.0;
+  const PetscReal       r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+  const PetscReal       K  = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], sim->N->F[q], r2, sim->eta2);
+  const PetscReal      *Gi = &P->G[i * d * d];                                               /* for the wall differences */
+  const PetscReal      *Gs = sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED ? P->Gs : P->G; /* for the pair shear rate */
+
+  for (PetscInt a = 0; a < d; a++) rji[a] = -rij[a];
+  t->fluid     = HbsphIsFluid(P, j);
+  t->quadratic = (PetscBool)(!t->fluid && sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
+  t->f         = 0.0;
+  if (t->fluid)
+    for (PetscInt a = 0; a < d; a++) t->du[a] = u[j * d + a] - u[i * d + a];
+  else {
+    beta = HbsphWallBeta(sim, i, j);
+    t->f = HbsphWallDiffFactor(sim->wall_vel, beta);
+    if (sim->wall_vel != HBSPH_WALL_VEL_ZERO) d_i = HbsphWallPairGeometry(sim, i, j, n);
+    if (t->quadratic) HbsphQuadraticWallVector(d, beta, P->wdist[j], n, rji, t->v);
+    HbsphWallDifference(d, t->f, &u[i * d], &u[j * d], Gi, t->quadratic ? t->v : NULL, t->du);
+  }
+  if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) {
+    PetscReal Gq[HBSPH_MAX_DIM * HBSPH_MAX_DIM], dmu;
+    if (t->fluid) HbsphPairGradient(d, &Gs[i * d * d], &Gs[j * d * d], t->du, rji, r2, Gq);
+    else HbsphWallPairGradient(d, sim->wall_vel, beta, d_i, P->wdist[j], n, &Gs[i * d * d], &u[i * d], &u[j * d], t->du, rji, r2, Gq);
+    t->gd = HbsphShearRate(d, Gq);
+    sim->mu_fn(&sim->rheo, t->gd, &mu, &dmu);
+  } else {
+    t->gd = -1.0;
+    mu    = HbsphPairViscosity(sim, i, j);
+  }
+  t->mu = mu;
+  if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) w = HbsphNormalisedWeight(P->nlap[i], t->fluid ? P->nlap[j] : -1.0);
+  else if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) w = HbsphConsistentWeight(d, &P->acons[i * HBSPH_SYM_MAX], rij, r2);
+  t->c     = K * w * mu;
+  t->fdiag = t->quadratic ? t->f : 1.0;
+  if (!t->fluid && !t->quadratic) {
+    /* c (-f (u_i - U_w)) as (c f) (U_w - u_i): the paper's operators' rounding, pinned bitwise (ctest pin_poiseuille_*) */
+    t->c *= t->f;
+    for (PetscInt a = 0; a < d; a++) t->du[a] = -(u[i * d + a] - u[j * d + a]);
+  }
+}

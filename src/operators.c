@@ -1,0 +1,95 @@
+/* The per-step matrices of the viscous operator options (operators.h, docs/OPERATORS.md), from positions,
+   volumes and densities, which stay fixed within a step (and within the implicit solve):
+     R_i  = M_i^-1, the gradient matrix: M_i = sum_j V_j e_ij (x) grad_i W_ij with e = r_ji (-shear_gradient
+            corrected; I for sph) and, for -wall_velocity quadratic, minus sum_walls V_j v_ij (x) grad_i W_ij;
+     n_i  = sum_j K_ij r^2 / (2d) of -visc_operator normalised (refreshed on the ghosts: pair weight 2/(n_i + n_j));
+     A_i  and s1_i = sum_j K_ij (A_i : e e) r_ji of -visc_operator consistent;
+     b_i, 1/s_i of the interpolation of -shear_gradient deconvolved. */
+#include <hbsph/hbsph.h>
+
+HBSPH_INLINE void OperatorGeometryLoop(const PetscInt d, HbsphSim sim)
+{
+  HbsphParticles *P         = sim->P;
+  const PetscBool corrected = (PetscBool)(sim->shear_gradient != HBSPH_GRADIENT_SPH);
+  const PetscBool deconv    = (PetscBool)(sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED);
+  const PetscBool quadratic = (PetscBool)(sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
+  const PetscInt  ns        = HbsphSymSize(d);
+
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal M[9] = {0}, nl = 0.0, Mc[HBSPH_SYM_MAX * HBSPH_SYM_MAX] = {0}, M1[HBSPH_MAX_DIM] = {0, 0, 0}, M2[9] = {0};
+    if (!corrected)
+      for (PetscInt a = 0; a < d; a++) M[a * d + a] = 1.0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      const PetscReal F = sim->N->F[q];
+      if (F == 0.0) continue;
+      PetscReal       rij[HBSPH_MAX_DIM], rji[HBSPH_MAX_DIM], e[HBSPH_MAX_DIM];
+      const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+      for (PetscInt a = 0; a < d; a++) rji[a] = -rij[a];
+      if (sim->need_R) {
+        PetscBool add = corrected;
+        for (PetscInt a = 0; a < d; a++) e[a] = corrected ? rji[a] : 0.0;
+        if (quadratic && !HbsphIsFluid(P, j)) {
+          PetscReal v[HBSPH_MAX_DIM], n[HBSPH_MAX_DIM];
+          (void)HbsphWallPairGeometry(sim, i, j, n);
+          HbsphQuadraticWallVector(d, HbsphWallBeta(sim, i, j), P->wdist[j], n, rji, v);
+          for (PetscInt a = 0; a < d; a++) e[a] -= v[a];
+          add = PETSC_TRUE;
+        }
+        if (add) HbsphGradientMatrixAdd(d, P->vol[j], F, rij, e, M);
+      }
+      if (deconv && HbsphIsFluid(P, j)) HbsphInterpolationMomentsAdd(d, P->vol[j], HbsphKernelW(&sim->kernel, PetscSqrtReal(r2)), rji, M1, M2);
+      if (sim->visc_op != HBSPH_VISC_OP_MORRIS) {
+        const PetscReal K = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
+        if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) nl += HbsphLaplacianMoment(d, K, r2);
+        else HbsphConsistentMatrixAdd(d, K, rij, r2, Mc);
+      }
+    }
+    if (sim->need_R && !HbsphInvertMatrix(d, M, &P->R[i * d * d])) {
+      /* too few neighbours to renormalise (never on the channel): the plain SPH gradient */
+      for (PetscInt k = 0; k < d * d; k++) P->R[i * d * d + k] = (k % (d + 1)) == 0 ? 1.0 : 0.0;
+    }
+    if (deconv) {
+      /* b_i, then 1/s_i with s_i = V_i W(0) + sum_j V_j W_ij (1 + b_i . r_ji) */
+      PetscReal *b = &P->mls[i * (HBSPH_MAX_DIM + 1)], s = P->vol[i] * HbsphKernelW(&sim->kernel, 0.0);
+      HbsphInterpolationCorrection(d, M1, M2, b);
+      for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+        const PetscInt j = sim->N->idx[q];
+        if (sim->N->F[q] == 0.0 || !HbsphIsFluid(P, j)) continue;
+        PetscReal       rji[HBSPH_MAX_DIM];
+        const PetscReal r2 = HbsphPairSeparation(d, &P->x[j * d], &P->x[i * d], rji);
+        s += HbsphInterpolationWeight(d, P->vol[j], HbsphKernelW(&sim->kernel, PetscSqrtReal(r2)), b, rji);
+      }
+      b[HBSPH_MAX_DIM] = 1.0 / s;
+    }
+    if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) P->nlap[i] = nl;
+    if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) {
+      PetscReal *A = &P->acons[i * HBSPH_SYM_MAX], s[HBSPH_MAX_DIM] = {0, 0, 0};
+      if (!HbsphConsistentSolve(d, Mc, A)) {
+        /* degenerate neighbourhood: the normalised weight of an isotropic second moment */
+        PetscReal tr = 0.0;
+        for (PetscInt k = 0; k < d; k++) tr += Mc[k * ns + k];
+        for (PetscInt k = 0; k < ns; k++) A[k] = (k < d && tr > 0.0) ? (PetscReal)d / tr : 0.0;
+      }
+      for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+        const PetscInt j = sim->N->idx[q];
+        const PetscReal F = sim->N->F[q];
+        if (F == 0.0) continue;
+        PetscReal       rij[HBSPH_MAX_DIM];
+        const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+        const PetscReal c  = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2) * HbsphConsistentWeight(d, A, rij, r2);
+        for (PetscInt a = 0; a < d; a++) s[a] -= c * rij[a];
+      }
+      for (PetscInt a = 0; a < d; a++) P->s1[i * d + a] = s[a];
+    }
+  }
+}
+
+PetscErrorCode HbsphUpdateOperatorGeometry(HbsphSim sim)
+{
+  PetscFunctionBeginUser;
+  if (!sim->need_R && sim->visc_op == HBSPH_VISC_OP_MORRIS) PetscFunctionReturn(0); /* the paper's operators */
+  HBSPH_DIM_DISPATCH(sim->P->dim, OperatorGeometryLoop, sim);
+  if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) PetscCall(HbsphHaloUpdate(sim->D, sim->P, sim->P->nlap, 1));
+  PetscFunctionReturn(0);
+}
