@@ -1,18 +1,20 @@
 #!/bin/bash
 # The paper's operators against the accurate set (docs/OPERATORS.md, issue 14) on every scene: prints the
-# figures of docs/OPERATORS.md "In hbsph". 2 ranks, implicit steady runs of inputs/poiseuille.opts (Newton
+# figures of docs/OPERATORS.md "In hbsph". RANKS ranks (default 2), implicit steady runs of inputs/poiseuille.opts (Newton
 # preset), the shear-thickening case (G = 20, k = 0.2, tau0 = 1, n = 1.5), the Newtonian start-up transient
 # against the series solution, and the Re = 100 cavity at 16 x 16 against Ghia et al. (as ctest
 # cavity_ghia_n16). Runs already in OUT are read back (delete OUT to rerun). About 1.5 hours on an idle
 # 2-core machine with NY81=1 (81 rows), 20 minutes without.
-#   bash scripts/compare_operators.sh            (OUT=results/compare_operators, NY81=1 adds 81 rows)
+#   bash scripts/compare_operators.sh     (OUT=results/compare_operators, NY81=1 adds 81 rows, RANKS=1 on a
+#                                          loaded machine: 1 and 2 ranks agree to 1e-10, ctest run_ranks2_ny11)
 source scripts/bench_env.sh
 OUT=${OUT:-results/compare_operators}
+RANKS=${RANKS:-2}
 mkdir -p "$OUT"
 run() {
   local name=$1 opts=$2; shift 2
   [ -f "$OUT/$name/summary.json" ] && return
-  nice -n 5 mpiexec -n 2 "$BUILD/hbsph" -options_file "$opts" -progress_interval 0 -output_interval 0 -output_overwrite \
+  nice -n 5 mpiexec -n "$RANKS" "$BUILD/hbsph" -options_file "$opts" -progress_interval 0 -output_interval 0 -output_overwrite \
     -output_dir "$OUT/$name" "$@" > "$OUT/$name.log" 2>&1 || echo "$name failed (see $OUT/$name.log)"
 }
 B=inputs/poiseuille.opts
@@ -25,6 +27,7 @@ for o in paper accurate; do
   run thick_${o}_ny21 $B -ny 21 -dpdx 20 -hb_k 0.2 -hb_tau0 1 -hb_n 1.5 -operators $o
   for T in 0.02 0.1; do run startup_${o}_t$T $B -ny 21 -rheology newtonian -operators $o -t_final $T -steady_tol 0; done
 done
+for n in $ROWS; do run hb_deconvolved_ny$n $B -ny $n -operators accurate -shear_gradient deconvolved; done
 # the cavity: its inputs set Morris walls; the accurate set with its own (quadratic) walls and with Morris walls
 run cavity_paper $C -operators paper
 run cavity_accurate $C -operators accurate -wall_velocity quadratic
@@ -40,7 +43,7 @@ def fmt(s, k="err_l2_rel"):
     return "-" if s is None else (f"{s[k]:.4g}" + ("" if s.get("steady", True) else " (not steady)"))
 print("HB benchmark, relative L2 at steady state:")
 print(f"{'operators':10s} " + " ".join(f"{n:>10d}" for n in rows) + "   order (least squares)")
-for o in ("paper", "accurate"):
+for o in ("paper", "accurate", "deconvolved"):
     e = [S(f"hb_{o}_ny{n}") for n in rows]
     ok = [(n, s["err_l2_rel"]) for n, s in zip(rows, e) if s]
     order = np.polyfit(np.log([1.0 / (n - 1) for n, _ in ok]), np.log([v for _, v in ok]), 1)[0] if len(ok) > 1 else float("nan")

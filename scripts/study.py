@@ -1028,7 +1028,8 @@ MODES = {
                  tau0=[0.0, 0.5, 1.0, 2.0, 2.4, 2.5, 3.0], nflow=[0.2, 0.5, 1.0, 1.5, 2.0], limits=True,
                  yield_ny=41, yield_times=[0.02, 0.1, 0.5],
                  conv_variants=["harmonic=-visc_mean harmonic", "morris+harmonic=-wall_velocity morris -visc_mean harmonic",
-                                "newtonian=-rheology newtonian", "newtonian+morris=-rheology newtonian -wall_velocity morris"], progress=10, explicit_progress=0, target_factors=[1.05, 2.0],
+                                "newtonian=-rheology newtonian", "newtonian+morris=-rheology newtonian -wall_velocity morris",
+                                "accurate=-operators accurate", "newtonian+accurate=-rheology newtonian -operators accurate"], progress=10, explicit_progress=0, target_factors=[1.05, 2.0],
                  stiff_t_final=None),
 }
 
