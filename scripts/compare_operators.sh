@@ -26,6 +26,7 @@ for o in paper accurate; do
   for n in 21 41; do run newt_${o}_ny$n $B -ny $n -rheology newtonian -operators $o; done
   run thick_${o}_ny21 $B -ny 21 -dpdx 20 -hb_k 0.2 -hb_tau0 1 -hb_n 1.5 -operators $o
   for T in 0.02 0.1; do run startup_${o}_t$T $B -ny 21 -rheology newtonian -operators $o -t_final $T -steady_tol 0; done
+  run startup_${o}_t0.02_dt1e-4 $B -ny 21 -rheology newtonian -operators $o -t_final 0.02 -steady_tol 0 -dt 1e-4
 done
 for n in $ROWS; do run hb_deconvolved_ny$n $B -ny $n -operators accurate -shear_gradient deconvolved; done
 # the cavity: its inputs set Morris walls; the accurate set with its own (quadratic) walls and with Morris walls
@@ -70,6 +71,14 @@ for o in ("paper", "accurate"):
         ue = series(pr["y"], s["time"], s["height"], s["dpdx"] / s["rho0"], s["hb_k"], s["rho0"])
         cells.append(f"{np.sqrt(np.sum((pr['ux'] - ue)**2) / np.sum(ue**2)):.4g}")
     print(f"  {o:10s} " + " ".join(f"{c:>10s}" for c in cells))
+print("  ... at t = 0.02 s with -dt 1e-4 (the spatial error alone):")
+for o in ("paper", "accurate"):
+    s = S(f"startup_{o}_t0.02_dt1e-4")
+    if s is None:
+        print(f"  {o:10s} -"); continue
+    pr = np.genfromtxt(os.path.join(out, f"startup_{o}_t0.02_dt1e-4", "profile.csv"), delimiter=",", names=True)
+    ue = series(pr["y"], s["time"], s["height"], s["dpdx"] / s["rho0"], s["hb_k"], s["rho0"])
+    print(f"  {o:10s} {np.sqrt(np.sum((pr['ux'] - ue)**2) / np.sum(ue**2)):.4g}")
 print("Cavity Re = 100, 16 x 16, against Ghia et al.: rms, max of the centreline velocities / U")
 for name in ("cavity_paper", "cavity_accurate", "cavity_accurate_morris"):
     s = S(name)
