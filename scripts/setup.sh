@@ -8,7 +8,7 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$here"
 
 packages=(build-essential cmake pkg-config petsc-dev libopenmpi-dev openmpi-bin libhdf5-openmpi-dev
-          libmetis-dev libcmocka-dev python3 python3-numpy python3-matplotlib hdf5-tools valgrind)
+          libmetis-dev libcmocka-dev python3 python3-numpy python3-matplotlib python3-h5py hdf5-tools valgrind)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

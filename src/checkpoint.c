@@ -29,7 +29,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#define CHECKPOINT_FORMAT "hbsph checkpoint 3"
+#define CHECKPOINT_FORMAT "hbsph checkpoint 4" /* 4: the kinetic-energy peak of -ke_stop (issue 12) */
 
 /* Read by HbsphCheckpointRead, used by HbsphCheckpointPrimeSolver once the solver exists. */
 static struct {
@@ -85,6 +85,7 @@ static PetscInt StateTable(HbsphSim sim, RealState *t, PetscReal *counters)
   t[n++]     = (RealState){"n_window", &sim->n_window};
   t[n++]     = (RealState){"t_window_start", &sim->t_window_start};
   t[n++]     = (RealState){"t_steady", &sim->t_steady};
+  t[n++]     = (RealState){"ke_peak", &sim->ke_peak};
   t[n++]     = (RealState){"step", &counters[0]};
   t[n++]     = (RealState){"steady_hits", &counters[1]};
   t[n++]     = (RealState){"snapshots_written", &counters[2]};

@@ -10,6 +10,7 @@
    at rest). The diffusive term and the renormalised gradient run over fluid neighbours only, since wall
    densities are set by the wall pressure, not evolved. */
 #include <hbsph/hbsph.h>
+#include <hbsph/free_surface.h>
 
 /* Invert a dim x dim matrix; returns PETSC_FALSE if it is (nearly) singular. */
 static PetscBool Invert(PetscInt d, const PetscReal *M, PetscReal *Minv)
@@ -49,7 +50,7 @@ static inline PetscReal FluidMask(PetscReal kind)
   return kind == (PetscReal)HBSPH_KIND_FLUID ? 1.0 : 0.0;
 }
 
-HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim)
+HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim, const PetscBool free_surface)
 {
   const HbsphParticles *P = sim->P;
   const PetscReal *restrict x = P->x, *restrict rho = P->rho, *restrict vol = P->vol, *restrict kind = P->kind, *restrict F = sim->N->F;
@@ -73,7 +74,17 @@ HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim)
         for (PetscInt b = 0; b < d; b++) M[a * d + b] += gw * rji[b];
       }
     }
-    if (Invert(d, M, Minv)) {
+    /* With a free surface, where the fluid support is truncated, nearly empty (a splash) or one-sided, M
+       is near singular: its floored inverse (free_surface.h) keeps |L| <= 1/0.2 there and is exact
+       wherever M is well conditioned. Without one, a singular M drops the correction as before. */
+    if (free_surface) {
+      (void)HbsphRenormalisationInverse(d, M, HBSPH_FS_LAMBDA_FLOOR, Minv);
+      for (PetscInt a = 0; a < d; a++) {
+        PetscReal s = 0.0;
+        for (PetscInt b = 0; b < d; b++) s += Minv[a * d + b] * g[b];
+        gradrho[i * d + a] = s;
+      }
+    } else if (Invert(d, M, Minv)) {
       for (PetscInt a = 0; a < d; a++) {
         PetscReal s = 0.0;
         for (PetscInt b = 0; b < d; b++) s += Minv[a * d + b] * g[b];
@@ -90,7 +101,8 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim)
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
-  HBSPH_DIM_DISPATCH(P->dim, DensityGradientLoop, sim);
+  if (sim->terms.free_surface) HBSPH_DIM_DISPATCH(P->dim, DensityGradientLoop, sim, PETSC_TRUE);
+  else HBSPH_DIM_DISPATCH(P->dim, DensityGradientLoop, sim, PETSC_FALSE);
   PetscCall(HbsphHaloUpdate(sim->D, P, P->gradrho, P->dim));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_DENSITY_GRADIENT, 0, 0, 0, 0));
   PetscFunctionReturn(0);

@@ -4,6 +4,7 @@
    Layout of snap_%06d.h5 (N = all owned particles of all ranks, fluid and wall, in rank order):
      /position   N x dim       /velocity   N x dim      /velocity3  N x 3 (2D only: velocity padded with 0)
      /density, /pressure, /shear_rate, /viscosity, /yielded, /kind, /gid   N
+     /free_surface  N (scenes with a free surface: 0 interior, 1 within the kernel support of the surface, 2 on it)
      attributes on "/": time (real), step (int), dim (int)
    Every file is written as name.tmp and renamed once complete, so a run killed mid-write never leaves a
    truncated snapshot or index behind. The index gives 2D positions as XY and the velocity from velocity3,
@@ -177,6 +178,7 @@ static PetscErrorCode WriteSnapshotFile(HbsphSim sim, const char tmp[])
   /* yielded where the von Mises stress mu_eff gd exceeds the yield stress (HbsphYielded); walls 0 */
   for (PetscInt i = 0; i < n; i++) work[i] = HbsphIsFluid(P, i) && HbsphYielded(sim->tau_yield, P->mu[i], P->gd[i]) ? 1.0 : 0.0;
   PetscCall(WriteField(viewer, sim->comm, "yielded", 1, n, work));
+  if (sim->terms.free_surface) PetscCall(WriteField(viewer, sim->comm, "free_surface", 1, n, P->fs)); /* 0 interior, 1 vicinity, 2 surface */
   PetscCall(WriteField(viewer, sim->comm, "kind", 1, n, P->kind));
   PetscCall(WriteField(viewer, sim->comm, "gid", 1, n, P->gid));
 
@@ -242,7 +244,7 @@ static PetscErrorCode WriteDataItem(FILE *fp, PetscInt64 n, PetscInt bs, const c
 /* Rank 0: the XDMF index of snapshots [0, count) to path; *err is 0 or an errno. */
 static PetscErrorCode WriteXdmf(HbsphSim sim, const char path[], PetscInt count, int *err)
 {
-  static const char *const scalars[] = {"density", "pressure", "shear_rate", "viscosity", "yielded", "kind", "gid"};
+  static const char *const scalars[] = {"density", "pressure", "shear_rate", "viscosity", "yielded", "free_surface", "kind", "gid"};
   FILE                    *fp;
 
   PetscFunctionBeginUser;
@@ -268,6 +270,7 @@ static PetscErrorCode WriteXdmf(HbsphSim sim, const char path[], PetscInt count,
     PetscCall(WriteDataItem(fp, s->n, 3, file, sim->dim == 2 ? "velocity3" : "velocity"));
     fprintf(fp, "        </Attribute>\n");
     for (size_t a = 0; a < sizeof(scalars) / sizeof(scalars[0]); a++) {
+      if (!strcmp(scalars[a], "free_surface") && !sim->terms.free_surface) continue;
       fprintf(fp, "        <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n", scalars[a]);
       PetscCall(WriteDataItem(fp, s->n, 1, file, scalars[a]));
       fprintf(fp, "        </Attribute>\n");

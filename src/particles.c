@@ -35,10 +35,13 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(wnormal, d, PETSC_FALSE);
   F(woffset, 1, PETSC_FALSE);
   F(dr, d, PETSC_FALSE);
+  F(fs, 1, PETSC_FALSE);
+  F(fsn, d, PETSC_FALSE);
+  F(lambda, 1, PETSC_FALSE);
 #undef F
   return n;
 }
-#define MAX_FIELDS 32
+#define MAX_FIELDS 48
 
 PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P)
 {

@@ -3,6 +3,7 @@
    run killed mid-write never leaves a truncated report). */
 #include <hbsph/hbsph.h>
 #include <hbsph/preflight.h>
+#include <hbsph/free_surface.h>
 #include <errno.h>
 #include <unistd.h>
 
@@ -346,7 +347,24 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddBool(S, "steady", sim->steady));
   PetscCall(HbsphSummaryAddReal(S, "t_steady", sim->t_steady >= 0.0 ? sim->t_steady : PETSC_MAX_REAL));
   PetscCall(HbsphSummaryAddString(S, "status", sim->stop_reason[0] ? "failed" : "ok"));
-  PetscCall(HbsphSummaryAddString(S, "stop_reason", sim->stop_reason[0] ? sim->stop_reason : (sim->steady ? "steady" : "t_final or max_steps reached")));
+  PetscCall(HbsphSummaryAddString(S, "stop_reason", sim->stop_reason[0] ? sim->stop_reason : (sim->at_rest ? "at rest (kinetic energy below -ke_stop of its peak)" : (sim->steady ? "steady" : "t_final or max_steps reached"))));
+  if (sim->scene.gravity) {
+    PetscCall(HbsphSummaryAddReal(S, "gravity", sim->gravity));
+    PetscCall(HbsphSummaryAddReal(S, "ke_stop", sim->ke_stop));
+    PetscCall(HbsphSummaryAddReal(S, "ke_peak", sim->ke_peak));
+    PetscCall(HbsphSummaryAddBool(S, "at_rest", sim->at_rest));
+    PetscCall(HbsphSummaryAddReal(S, "t_rest", sim->t_rest >= 0.0 ? sim->t_rest : PETSC_MAX_REAL));
+  }
+  if (sim->terms.free_surface) {
+    PetscInt64 n[2] = {0, 0}, g[2];
+    for (PetscInt i = 0; i < sim->P->n_fluid; i++) {
+      n[0] += sim->P->fs[i] == HBSPH_FS_SURFACE ? 1 : 0;
+      n[1] += sim->P->fs[i] == HBSPH_FS_VICINITY ? 1 : 0;
+    }
+    PetscCall(MPIU_Allreduce(n, g, 2, MPIU_INT64, MPI_SUM, sim->comm));
+    PetscCall(HbsphSummaryAddInt(S, "n_free_surface", g[0]));
+    PetscCall(HbsphSummaryAddInt(S, "n_free_surface_vicinity", g[1]));
+  }
   if (sim->scene.report) PetscCall(sim->scene.report(sim, S));
   if (sim->rank == 0) {
     FILE *fp;

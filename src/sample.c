@@ -3,13 +3,22 @@
    owned particles of every rank, fluid and walls (walls with their prescribed velocity). Each rank bins its
    owned particles in cells of the kernel's support and sums over the cells next to each point; the sums
    are reduced over ranks, so every rank gets the same result. A point with no particle in reach gets
-   u = 0 and Shepard sum 0. */
+   u = 0 and Shepard sum 0. HbsphSampleField does the same for any per-particle field (e.g. the pressure,
+   walls carrying the wall pressure), optionally over the fluid alone (its Shepard sum is then the fluid's
+   kernel-weighted volume fraction, about 1 inside the fluid and 1/2 on a flat free surface). */
 #include <hbsph/hbsph.h>
 
 PetscErrorCode HbsphSampleVelocity(HbsphSim sim, PetscInt n, const PetscReal *x, PetscReal *u, PetscReal *shepard)
 {
+  PetscFunctionBeginUser;
+  PetscCall(HbsphSampleField(sim, n, x, sim->P->u, sim->P->dim, PETSC_FALSE, u, shepard));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphSampleField(HbsphSim sim, PetscInt n, const PetscReal *x, const PetscReal *field, PetscInt bs, PetscBool fluid_only, PetscReal *value, PetscReal *shepard)
+{
   HbsphParticles *P = sim->P;
-  const PetscInt  d = P->dim, w = d + 1, np = P->n_owned;
+  const PetscInt  d = P->dim, w = bs + 1, np = P->n_owned;
   const PetscReal R = sim->kernel.support, R2 = R * R;
   PetscReal      *sum, lo[HBSPH_MAX_DIM] = {0, 0, 0}, hi[HBSPH_MAX_DIM] = {0, 0, 0};
   PetscInt        nc[HBSPH_MAX_DIM] = {1, 1, 1}, ncells = 1, *start, *order, *cell;
@@ -67,10 +76,10 @@ PetscErrorCode HbsphSampleVelocity(HbsphSim sim, PetscInt n, const PetscReal *x,
               const PetscInt  j = order[p];
               PetscReal       r[HBSPH_MAX_DIM];
               const PetscReal r2 = HbsphPairSeparation(d, &x[q * d], &P->x[j * d], r);
-              if (r2 >= R2) continue;
+              if (r2 >= R2 || (fluid_only && !HbsphIsFluid(P, j))) continue;
               const PetscReal VW = P->mass[j] / P->rho[j] * HbsphKernelW(&sim->kernel, PetscSqrtReal(r2));
-              for (PetscInt k = 0; k < d; k++) s[k] += VW * P->u[j * d + k];
-              s[d] += VW;
+              for (PetscInt k = 0; k < bs; k++) s[k] += VW * field[j * bs + k];
+              s[bs] += VW;
             }
           }
     }
@@ -80,8 +89,9 @@ PetscErrorCode HbsphSampleVelocity(HbsphSim sim, PetscInt n, const PetscReal *x,
   PetscCall(MPIU_Allreduce(MPI_IN_PLACE, sum, (PetscMPIInt)(n * w), MPIU_REAL, MPIU_SUM, sim->comm));
   for (PetscInt q = 0; q < n; q++) {
     const PetscReal *s = &sum[q * w];
-    for (PetscInt k = 0; k < d; k++) u[q * d + k] = s[d] > 0.0 ? s[k] / s[d] : 0.0;
-    if (shepard) shepard[q] = s[d];
+    if (value)
+      for (PetscInt k = 0; k < bs; k++) value[q * bs + k] = s[bs] > 0.0 ? s[k] / s[bs] : 0.0;
+    if (shepard) shepard[q] = s[bs];
   }
   PetscCall(PetscFree(sum));
   PetscFunctionReturn(0);

@@ -12,7 +12,11 @@ static PetscInt n_scenes = 0;
 /* The registered scenes: adding one is its file in src/scenes/ and one line here. */
 #define HBSPH_SCENE_LIST(X) \
   X("poiseuille", HbsphSceneCreate_Poiseuille) \
-  X("cavity", HbsphSceneCreate_Cavity)
+  X("cavity", HbsphSceneCreate_Cavity) \
+  X("tank", HbsphSceneCreate_Tank) \
+  X("incline", HbsphSceneCreate_Incline) \
+  X("dambreak", HbsphSceneCreate_Dambreak) \
+  X("slump", HbsphSceneCreate_Slump)
 
 #define HBSPH_SCENE_DECLARE(name, fn) PETSC_EXTERN PetscErrorCode fn(HbsphSim, HbsphScene *);
 HBSPH_SCENE_LIST(HBSPH_SCENE_DECLARE)

@@ -183,7 +183,29 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->shift_max = 0.1;
   PetscCall(PetscOptionsReal("-shift_max", "Particle shifting: largest displacement per step, in particle spacings", "", sim->shift_max, &sim->shift_max, NULL));
   PetscCheck(sim->shift_max > 0.0 && sim->shift_max <= 0.5, sim->comm, PETSC_ERR_USER_INPUT, "-shift_max %g is out of range: allowed (0, 0.5]", (double)sim->shift_max);
+  if (sim->scene.gravity) { /* read only for the scenes driven by gravity: given to another, it is an unused option */
+    PetscReal dir[HBSPH_MAX_DIM] = {0, 0, 0}, len;
+    PetscBool set;
+    sim->gravity = 9.81;
+    PetscCall(PetscOptionsReal("-gravity", "Gravitational acceleration g (m/s^2), along -y (the incline tilts it into the slope's coordinates)", "", sim->gravity, &sim->gravity, NULL));
+    PetscCheck(sim->gravity > 0.0 && sim->gravity < PETSC_MAX_REAL, sim->comm, PETSC_ERR_USER_INPUT, "-gravity %g is out of range: allowed > 0 (scene %s is driven by gravity)", (double)sim->gravity, sim->scene.name);
+    for (PetscInt k = 0; k < sim->dim; k++) dir[k] = sim->scene.gravity_dir[k];
+    len = PetscSqrtReal(HbsphDot(sim->dim, dir, dir));
+    if (len == 0.0) { /* the default: along -y */
+      dir[1] = -1.0;
+      len    = 1.0;
+    }
+    for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = k < sim->dim ? sim->gravity * dir[k] / len : 0.0;
+    sim->terms.body_force = PETSC_TRUE;
+    sim->ke_stop          = sim->scene.ke_stop;
+    PetscCall(PetscOptionsReal("-ke_stop", "Stop when the kinetic energy has fallen below this fraction of its peak, the flow at rest (0 < f < 1; default per scene, unset: off)", "", sim->ke_stop, &sim->ke_stop, &set));
+    PetscCheck(!set || (sim->ke_stop > 0.0 && sim->ke_stop < 1.0), sim->comm, PETSC_ERR_USER_INPUT, "-ke_stop %g is out of range: allowed (0, 1)", (double)sim->ke_stop);
+  }
   PetscOptionsEnd();
+  PetscCheck(!sim->terms.free_surface || sim->eos.p_background == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-p_background %g is out of range for scene %s, which has a free surface: allowed 0 (the pressure at a free surface is zero)", (double)sim->eos.p_background, sim->scene.name);
+  sim->ke_peak = 0.0;
+  sim->t_rest  = -1.0;
+  if (sim->scene.configure) PetscCall(sim->scene.configure(sim));
   sim->h      = 1.5 * sim->dx;
   sim->skin   = skin * sim->dx;
   sim->kernel = HbsphKernelCreate(sim->dim, sim->h);

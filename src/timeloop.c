@@ -115,6 +115,7 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1));
   if (sim->terms.pressure || sim->terms.walls) PetscCall(HbsphComputePressure(sim));
   HbsphParticlesComputeVolumes(P, sim->terms.pressure); /* rho and p are fixed for the rest of the step */
+  if (sim->terms.free_surface) PetscCall(HbsphComputeFreeSurface(sim)); /* read by delta-SPH's gradient and shifting */
   if (sim->terms.shifting) PetscCall(HbsphComputeShift(sim)); /* at x^n, added to the advection below */
   if (sim->terms.continuity) {
     if (sim->terms.delta_sph) PetscCall(HbsphComputeDensityGradient(sim));
@@ -189,18 +190,31 @@ static PetscErrorCode StepDiagnostics(HbsphSim sim)
    windows must pass. With -steady_window T, E is the mean of its samples over windows of length T and
    successive windows' means are compared (W = T): where the particles keep rearranging in a steady flow
    (a cavity's vortex), E itself fluctuates by more than the tolerance allows between two samples. */
+/* At rest (-ke_stop f, scenes driven by gravity): at the same checks, the kinetic energy sum m u^2 / 2 has
+   fallen below f times the largest value seen at them (a slump or a surge that a yield stress stops). */
 static PetscErrorCode CheckSteady(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
   PetscReal       loc[2] = {0, 0}, glob[2], E;
 
   PetscFunctionBeginUser;
-  if (sim->steady_tol <= 0.0 || sim->step % sim->steady_interval) PetscFunctionReturn(0);
+  if ((sim->steady_tol <= 0.0 && sim->ke_stop <= 0.0) || sim->step % sim->steady_interval) PetscFunctionReturn(0);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     loc[0] += P->mass[i] * HbsphDot(P->dim, &P->u[i * P->dim], &P->u[i * P->dim]);
     loc[1] += P->mass[i];
   }
   PetscCall(MPIU_Allreduce(loc, glob, 2, MPIU_REAL, MPIU_SUM, sim->comm));
+  if (sim->ke_stop > 0.0) {
+    const PetscReal ke = 0.5 * glob[0];
+    sim->ke_peak       = PetscMax(sim->ke_peak, ke);
+    if (sim->step > 0 && ke < sim->ke_stop * sim->ke_peak) {
+      sim->at_rest = PETSC_TRUE;
+      sim->t_rest  = sim->t;
+      sim->steady  = PETSC_TRUE;
+      PetscFunctionReturn(0);
+    }
+  }
+  if (sim->steady_tol <= 0.0) PetscFunctionReturn(0);
   E = glob[1] > 0 ? PetscSqrtReal(glob[0] / glob[1]) : 0.0;
   if (sim->steady_window > 0.0) {
     PetscBool closed = (PetscBool)(sim->t - sim->t_window_start >= sim->steady_window * (1.0 - 1e-12));
@@ -260,6 +274,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
     PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
     HbsphParticlesComputeVolumes(P, PETSC_FALSE);
     if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+    if (sim->terms.free_surface) PetscCall(HbsphComputeFreeSurface(sim));
     sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
     {
       PetscReal mu = 0.0;
@@ -330,6 +345,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1)); /* the last step changed rho: the ghosts' too */
   HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   if (sim->terms.viscosity) PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  if (sim->terms.free_surface) PetscCall(HbsphComputeFreeSurface(sim));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
   PetscCall(HbsphOutputSnapshot(sim));
   PetscFunctionReturn(0);

@@ -33,7 +33,7 @@ typedef struct {
   PetscBool viscosity;    /* generalised-Newtonian viscous term */
   PetscBool walls;        /* ghost-particle walls (wall pressure) */
   PetscBool shifting;     /* particle shifting (include/hbsph/shifting.h): scenes whose particles mix */
-  PetscBool free_surface; /* free-surface treatment (none of the current scenes) */
+  PetscBool free_surface; /* free-surface detection and its treatment in delta-SPH and shifting (free_surface.c) */
 } HbsphTerms;
 
 #include <hbsph/scene.h>
@@ -62,6 +62,7 @@ struct _n_HbsphSim {
   PetscReal           delta; /* delta-SPH coefficient */
   PetscReal           shift_R, shift_max; /* particle shifting: weight of close pairs, cap in dx */
   PetscReal           body[HBSPH_MAX_DIM];
+  PetscReal           gravity; /* g of the gravity-driven scenes (-gravity; 0 for the others), body = g scene.gravity_dir */
   HbsphTerms          terms;
   HbsphScene          scene;
 
@@ -87,6 +88,9 @@ struct _n_HbsphSim {
   PetscReal          steady_average;  /* after steady state, run this much longer while scenes average their reports */
   PetscReal          t_steady;        /* when the steady criterion was met (-1: not yet) */
   PetscBool          averaging;       /* in the averaging window after steady state */
+  PetscReal          ke_stop;         /* stop at rest: kinetic energy below this fraction of its peak (-ke_stop; 0 off) */
+  PetscReal          ke_peak, t_rest; /* the largest kinetic energy seen so far; when the run came to rest (-1: not yet) */
+  PetscBool          at_rest;
 
   /* parallel particles */
   HbsphParticles     *P;
@@ -162,6 +166,8 @@ PetscErrorCode HbsphComputeDensityGradient(HbsphSim sim);
 PetscErrorCode HbsphComputeContinuity(HbsphSim sim, const PetscReal *u);
 /* pressure.c */
 PetscErrorCode HbsphComputePressureAcceleration(HbsphSim sim);
+/* free_surface.c */
+PetscErrorCode HbsphComputeFreeSurface(HbsphSim sim);
 /* shifting.c */
 PetscErrorCode HbsphComputeShift(HbsphSim sim);
 /* viscous.c */

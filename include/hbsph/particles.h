@@ -39,6 +39,9 @@ typedef struct {
   PetscReal *wnormal; /* walls: unit normal of the wall surface, from the fluid into the wall, dim */
   PetscReal *woffset; /* walls: offset c of the surface's tangent plane {y : wnormal . y = c} */
   PetscReal *dr;      /* particle shifting displacement of this step, dim */
+  PetscReal *fs;      /* free surface (scenes with one): class HBSPH_FS_INTERIOR, _VICINITY, _SURFACE (free_surface.h) */
+  PetscReal *fsn;     /* free surface: outward unit normal, dim (0 where undefined) */
+  PetscReal *lambda;  /* free surface: smallest eigenvalue of the renormalisation matrix (all neighbours) */
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;
 

@@ -16,6 +16,17 @@ typedef struct {
   PetscReal lo[HBSPH_MAX_DIM], hi[HBSPH_MAX_DIM];
   PetscBool periodic[HBSPH_MAX_DIM];
   PetscReal u_ref; /* velocity scale: the default c0 is 10 times it */
+  /* Gravity-driven scenes set gravity: the core then reads -gravity g (default 9.81 m/s^2, refused for the
+     other scenes), sets sim->gravity = g and the body force sim->body = g gravity_dir (gravity_dir: the
+     unit vector of gravity in the scene's coordinates; zero means -y), reads -ke_stop (the scene's default
+     ke_stop, 0: off; given, it must lie in (0, 1)) and calls configure. */
+  PetscBool gravity;
+  PetscReal gravity_dir[HBSPH_MAX_DIM];
+  PetscReal ke_stop;
+  /* Optional: called once the core has read the options whose defaults the scene set (-gravity, -ke_stop,
+     -shifting) and before it derives c0 from u_ref: the scene finishes what depends on them (u_ref, the
+     time to run, checks of its geometry against g). */
+  PetscErrorCode (*configure)(HbsphSim);
 
   /* Required: make this rank's share of the particles (migration hands them to their owners). A wall
      particle carries its prescribed velocity in u (at rest: zero; moving: tangential to its wall). */
@@ -67,6 +78,9 @@ PetscErrorCode HbsphSummaryAddString(HbsphSummary s, const char key[], const cha
    u(x) = sum_j V_j u_j W(x - x_j) / sum_j V_j W(x - x_j) over all particles, fluid and walls (walls with
    their prescribed velocity). Collective; every rank gets u (n * dim) and the Shepard sums (n). */
 PetscErrorCode HbsphSampleVelocity(HbsphSim sim, PetscInt n, const PetscReal *x, PetscReal *u, PetscReal *shepard);
+/* The same for a field of bs components per local particle (field[j * bs + k]; field NULL, bs 0 and value
+   NULL for the Shepard sums alone), over fluid and walls or the fluid alone; value: n * bs. Collective. */
+PetscErrorCode HbsphSampleField(HbsphSim sim, PetscInt n, const PetscReal *x, const PetscReal *field, PetscInt bs, PetscBool fluid_only, PetscReal *value, PetscReal *shepard);
 /* Open `name` in the output directory for writing on rank 0 (as name.tmp; close with HbsphReportClose,
    which renames it, so a run killed mid-write never leaves a truncated report). */
 PetscErrorCode HbsphReportOpen(HbsphSim sim, const char name[], FILE **fp);

@@ -29,3 +29,9 @@ hbsph_mpi_test(mpi_terms_moving_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2
 # This core's limits (flop/s, triad bandwidth, gathers, square roots) for scripts/bench_phases.sh; not a test.
 add_executable(bench_core ${CMAKE_CURRENT_SOURCE_DIR}/mpi/bench_core.c)
 target_link_libraries(bench_core PRIVATE hbsph_core)
+# Free-surface detection (issue 12) on a dam-break column (2D and 3D) and a slump block: exactly the outer
+# layer of the lattice flagged, and every class, lambda and normal equal to an O(N^2) brute force of the
+# same criterion, on the lattice and on disordered particles.
+hbsph_mpi_test(mpi_free_surface_dambreak_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_free_surface.c 2 -scene dambreak -dambreak_n 8 -dambreak_length 0.3 -rheology newtonian)
+hbsph_mpi_test(mpi_free_surface_dambreak3d_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_free_surface.c 2 -scene dambreak -dim 3 -dambreak_n 6 -dambreak_length 0.2 -rheology newtonian)
+hbsph_mpi_test(mpi_free_surface_slump_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_free_surface.c 1 -scene slump -slump_n 8 -slump_tau_prime 0.2 -rheology bingham)

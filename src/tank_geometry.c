@@ -1,0 +1,124 @@
+/* Tanks and fluid blocks of the free-surface scenes: include/hbsph/tank.h. */
+#include <hbsph/tank.h>
+#include <hbsph/free_surface.h>
+
+/* the open box of the tank's inside: x (z) between the ends, y from the floor up without bound */
+static void InsideBox(const HbsphTank *t, PetscReal lo[], PetscReal hi[])
+{
+  for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) {
+    lo[k] = t->lo[k];
+    hi[k] = t->hi[k];
+  }
+  lo[1] = 0.0;
+  hi[1] = PETSC_MAX_REAL;
+}
+
+PetscReal HbsphTankWallSurface(const HbsphTank *t, const PetscReal *x, PetscReal *normal)
+{
+  PetscReal lo[HBSPH_MAX_DIM], hi[HBSPH_MAX_DIM];
+  InsideBox(t, lo, hi);
+  return HbsphBoxSurface(t->dim, lo, hi, x, normal);
+}
+
+PetscBool HbsphTankInBlock(const HbsphTank *t, const PetscReal *x)
+{
+  if (!(x[1] > t->blo[1] && x[1] < t->bhi[1])) return PETSC_FALSE;
+  if (t->shape == HBSPH_BLOCK_CYLINDER) {
+    const PetscReal a = x[0] - t->centre[0], b = t->dim == 3 ? x[2] - t->centre[2] : 0.0;
+    return (PetscBool)(a * a + b * b < t->radius * t->radius);
+  }
+  for (PetscInt k = 0; k < t->dim; k++)
+    if (k != 1 && !(x[k] > t->blo[k] && x[k] < t->bhi[k])) return PETSC_FALSE;
+  return PETSC_TRUE;
+}
+
+/* In a wall: the floor slab below y = 0, or a side wall's slab below its top, within the wall layers. */
+static PetscBool InWall(const HbsphTank *t, const PetscReal *x)
+{
+  const PetscReal thick = t->layers * t->dx;
+  PetscBool       beyond = PETSC_FALSE; /* outside the inside box along x or z */
+  for (PetscInt k = 0; k < t->dim; k++) {
+    if (k == 1) continue;
+    if (x[k] < t->lo[k] - thick || x[k] > t->hi[k] + thick) return PETSC_FALSE; /* beyond the walls altogether */
+    if (x[k] < t->lo[k] || x[k] > t->hi[k]) beyond = PETSC_TRUE;
+  }
+  if (x[1] < -thick) return PETSC_FALSE;
+  if (x[1] < 0.0) return PETSC_TRUE;
+  return (PetscBool)(beyond && x[1] < t->wall_top);
+}
+
+PetscBool HbsphTankFluidInside(const HbsphTank *t, const PetscReal *x)
+{
+  return (PetscBool)!InWall(t, x);
+}
+
+void HbsphTankDomain(const HbsphTank *t, PetscReal top, PetscReal lo[], PetscReal hi[])
+{
+  const PetscReal thick = t->layers * t->dx;
+  for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) {
+    lo[k] = t->lo[k] - thick;
+    hi[k] = t->hi[k] + thick;
+  }
+  lo[1] = -thick;
+  hi[1] = PetscMax(top, t->wall_top);
+}
+
+PetscBool HbsphTankBlockFits(const HbsphTank *t, char why[], size_t len)
+{
+  const char *const axis[3] = {"x", "y", "z"};
+  PetscReal         blo[HBSPH_MAX_DIM], bhi[HBSPH_MAX_DIM];
+
+  for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) {
+    blo[k] = t->blo[k];
+    bhi[k] = t->bhi[k];
+  }
+  if (t->shape == HBSPH_BLOCK_CYLINDER) {
+    blo[0] = t->centre[0] - t->radius;
+    bhi[0] = t->centre[0] + t->radius;
+    blo[2] = t->centre[2] - t->radius;
+    bhi[2] = t->centre[2] + t->radius;
+  }
+  if (blo[1] < 0.0) {
+    (void)PetscSNPrintf(why, len, "the block's bottom y = %g is below the floor y = 0", (double)blo[1]);
+    return PETSC_FALSE;
+  }
+  for (PetscInt k = 0; k < t->dim; k++) {
+    if (k == 1) continue;
+    if (blo[k] < t->lo[k] - 1e-12 * t->dx || bhi[k] > t->hi[k] + 1e-12 * t->dx) {
+      (void)PetscSNPrintf(why, len, "the block spans %s = %g .. %g, beyond the tank's walls at %s = %g and %g", axis[k], (double)blo[k], (double)bhi[k], axis[k], (double)t->lo[k], (double)t->hi[k]);
+      return PETSC_FALSE;
+    }
+  }
+  if (!(bhi[1] > blo[1])) {
+    (void)PetscSNPrintf(why, len, "the block is empty (height %g)", (double)(bhi[1] - blo[1]));
+    return PETSC_FALSE;
+  }
+  return PETSC_TRUE;
+}
+
+PetscErrorCode HbsphTankCreateParticles(HbsphSim sim, const HbsphTank *t)
+{
+  const PetscInt  d = t->dim, L = t->layers;
+  const PetscReal dx = t->dx, vol = PetscPowRealInt(dx, d);
+  PetscInt        n[HBSPH_MAX_DIM] = {1, 1, 1};
+  PetscInt64      total = 1;
+
+  PetscFunctionBeginUser;
+  /* lattice points: x_k = lo[k] + (i + 1/2) dx for i in [-L, n_k + L), y = (j + 1/2) dx for j in [-L, ny) */
+  for (PetscInt k = 0; k < d; k++) {
+    if (k == 1) n[k] = L + (PetscInt)PetscCeilReal(PetscMax(t->wall_top, t->bhi[1]) / dx - 1e-9);
+    else n[k] = (PetscInt)PetscFloorReal((t->hi[k] - t->lo[k]) / dx + 0.5) + 2 * L;
+    total *= n[k];
+  }
+  for (PetscInt64 g = sim->rank; g < total; g += sim->size) {
+    const PetscInt idx[3] = {(PetscInt)(g % n[0]), (PetscInt)((g / n[0]) % n[1]), (PetscInt)(g / ((PetscInt64)n[0] * n[1]))};
+    PetscReal      x[3] = {0, 0, 0}, u[3] = {0, 0, 0};
+    for (PetscInt k = 0; k < d; k++) x[k] = (k == 1 ? 0.0 : t->lo[k]) + (idx[k] - L + 0.5) * dx;
+    if (InWall(t, x)) PetscCall(HbsphParticlesAppend(sim->P, x, u, sim->eos.rho0, sim->eos.rho0 * vol, g, HBSPH_KIND_WALL));
+    else if (HbsphTankInBlock(t, x)) {
+      const PetscReal rho = HbsphHydrostaticDensity(&sim->eos, sim->gravity, t->bhi[1] - x[1]);
+      PetscCall(HbsphParticlesAppend(sim->P, x, u, rho, rho * vol, g, HBSPH_KIND_FLUID));
+    }
+  }
+  PetscFunctionReturn(0);
+}
