@@ -305,3 +305,50 @@ endif()
 add_test(NAME fuzz_command_line COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/runs/fuzz.py --hbsph $<TARGET_FILE:hbsph>
   --mpiexec ${MPIEXEC_EXECUTABLE} "--mpiflags=${HBSPH_MPIFLAGS}" --source ${CMAKE_SOURCE_DIR} --out ${HBSPH_RUN_OUT}/fuzz --cases ${HBSPH_FUZZ_CASES})
 set_tests_properties(fuzz_command_line PROPERTIES LABELS run TIMEOUT 1800 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
+
+# Free-surface scenes (issue 12). Every existing scene runs exactly as before with the free surface off:
+# the pin_poiseuille tests above are bitwise (free_surface no in that scene's terms line).
+set(FS ${CMAKE_SOURCE_DIR}/inputs)
+set(MM ${CMAKE_SOURCE_DIR}/tests/data/martin_moyce_1952_n2.csv)
+# A tank at rest, 10 rows, for 141 acoustic times H/c0 (the scene's default t_final 10 sqrt(H/g)): the floor
+# pressure within 1% of rho0 g H (the issue's bound; measured 1.0070, largest local deviation 0.73%) and
+# max |u| over the run below 0.06 sqrt(g H) (measured 0.038 at 10 rows, 0.027 at 20: the start-up
+# transient of the truncated kernel at the surface; bound 1.5 times the measured value).
+hbsph_run_test(run_tank_at_rest 2 CHECKS --max floor_pressure_rel=1.01 --min floor_pressure_rel=0.99 --max u_max_run_rel=0.06
+  --equal status=\"ok\" --min acoustic_times=140 ARGS -options_file ${FS}/tank.opts -tank_n 10 -progress_interval 0)
+# A Herschel-Bulkley layer down a 30-degree incline, 10 rows, to t = 1 s (five viscous times h^2 rho0/mu;
+# the error is flat from t = 0.6 s: 0.1197, 0.1149 at 0.9 s, then 0.115-0.117 as pressure noise comes and
+# goes) against the closed form (the channel's half profile with G = rho0 g sin(alpha)): bound 0.125, below
+# the channel's own error at the equivalent 21 rows (0.1323, the same operators).
+hbsph_run_test(run_incline_n10 2 CHECKS --max err_l2_rel=0.125 --equal status=\"ok\"
+  ARGS -options_file ${FS}/incline.opts -t_final 1 -steady_tol 0 -progress_interval 0)
+# Dam break, 10 particles across a, to T = 2 (t = 0.143 s) against Martin & Moyce's first 7 points: the
+# SPH surge leads the measured one (as inviscid computations do: the experiment's gate took time to open),
+# measured deviation -0.034 .. +0.197 in Z: bound |dZ| <= 0.25.
+hbsph_run_test(run_dambreak_n10 2 CHECKS --max reference_max=0.25 --min reference_points=7 --equal front_reached_end=false --equal status=\"ok\"
+  ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -dambreak_reference ${MM} -t_final 0.143 -progress_interval 0)
+# The same on 1 and 2 ranks for 270 steps (T = 0.7): the front history equal to round-off (measured: equal;
+# positions 8e-15, velocities 3e-13 of 0.78 m/s).
+hbsph_run_test(run_dambreak_ranks1 1 ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -t_final 0.05 -progress_interval 0 FIXTURES_SETUP db_ranks1)
+hbsph_run_test(run_dambreak_ranks2 2 CHECKS --same-csv front.csv ${HBSPH_RUN_OUT}/run_dambreak_ranks1 1e-9
+  --same-key ${HBSPH_RUN_OUT}/run_dambreak_ranks1 n_free_surface --same-key ${HBSPH_RUN_OUT}/run_dambreak_ranks1 steps
+  ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -t_final 0.05 -progress_interval 0 FIXTURES_REQUIRED db_ranks1)
+# A coarse Bingham slump (10 rows, tau' = 0.2) comes to rest (kinetic energy below 1e-3 of its peak,
+# measured at t = 0.30 s) on the floor, clear of its end; slump ratio measured 0.439 (Pashias 0.233: the
+# plane-strain block at this coarse resolution; docs/RESULTS.md): bounds 0.3 .. 0.55.
+hbsph_run_test(run_slump_n10 2 CHECKS --equal at_rest=true --equal floor_end_reached=false --equal status=\"ok\"
+  --max t_rest=1 --min slump_ratio=0.3 --max slump_ratio=0.55 ARGS -options_file ${FS}/slump.opts -slump_n 10 -progress_interval 0)
+
+# Bad input of the free-surface scenes: refused before any work, the option named, nothing written.
+hbsph_run_test(bad_gravity 2 CHECKS "--fail=-gravity 0\\.? is out of range: allowed > 0" ARGS -options_file ${FS}/dambreak.opts -gravity 0)
+hbsph_run_test(bad_gravity_unused 2 CHECKS "--fail=option -gravity 9.81 was not used" ARGS ${BENCH} -gravity 9.81)
+hbsph_run_test(bad_ke_stop_high 2 CHECKS "--fail=-ke_stop 1\\.5 is out of range: allowed \\(0, 1\\)" ARGS -options_file ${FS}/slump.opts -ke_stop 1.5)
+hbsph_run_test(bad_ke_stop_zero 2 CHECKS "--fail=-ke_stop 0\\.? is out of range: allowed \\(0, 1\\)" ARGS -options_file ${FS}/slump.opts -ke_stop 0)
+hbsph_run_test(bad_dambreak_a 2 CHECKS "--fail=-dambreak_a -0\\.1 is out of range: allowed > 0" ARGS -options_file ${FS}/dambreak.opts -dambreak_a -0.1)
+hbsph_run_test(bad_slump_height 2 CHECKS "--fail=-slump_height -1\\.? is out of range: allowed > 0" ARGS -options_file ${FS}/slump.opts -slump_height -1)
+hbsph_run_test(bad_incline_depth 2 CHECKS "--fail=-incline_depth -0\\.25 is out of range: allowed > 0" ARGS -options_file ${FS}/incline.opts -incline_depth -0.25)
+hbsph_run_test(bad_incline_angle 2 CHECKS "--fail=-incline_angle 90\\.? is out of range: allowed \\(0, 90\\)" ARGS -options_file ${FS}/incline.opts -incline_angle 90)
+hbsph_run_test(bad_tank_depth 2 CHECKS "--fail=-tank_depth 0\\.? is out of range: allowed > 0" ARGS -options_file ${FS}/tank.opts -tank_depth 0)
+# a block outside its tank or overlapping a wall
+hbsph_run_test(bad_dambreak_outside 2 CHECKS "--fail=-dambreak_length 0\\.05 is out of range: the column .* does not fit in the tank" ARGS -options_file ${FS}/dambreak.opts -dambreak_length 0.05)
+hbsph_run_test(bad_slump_floor 2 CHECKS "--fail=-slump_floor 0\\.05 is out of range: allowed > -slump_width" ARGS -options_file ${FS}/slump.opts -slump_floor 0.05)
