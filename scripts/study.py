@@ -30,6 +30,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study_lib as L  # noqa: E402
 import study_cavity  # noqa: E402
+import study_freesurface  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BENCH_OPTS = os.path.join(REPO, "inputs", "poiseuille.opts")
@@ -772,7 +773,7 @@ def binary_time(path):
         return "?"
 
 
-SCENE_STUDIES = {"cavity": study_cavity.section}
+SCENE_STUDIES = {"cavity": study_cavity.section, **study_freesurface.SECTIONS}
 
 
 def write_doc(a, out, res, meta, doc):
@@ -1041,8 +1042,8 @@ def main(argv=None):
     ap.add_argument("--mpiflags", default=os.environ.get("HBSPH_MPIEXEC_FLAGS", "--allow-run-as-root --oversubscribe"))
     ap.add_argument("--ranks", type=int, default=2)
     ap.add_argument("--out", default=None, help="results folder (default results/<mode>)")
-    ap.add_argument("--studies", nargs="+", default=["convergence", "workprec", "stiff", "yield", "cavity"],
-                    choices=["convergence", "workprec", "stiff", "yield", "cavity"],
+    ap.add_argument("--studies", nargs="+", default=["convergence", "workprec", "stiff", "yield", "cavity", "incline", "dambreak", "slump"],
+                    choices=["convergence", "workprec", "stiff", "yield", "cavity", "incline", "dambreak", "slump"],
                     help="the Poiseuille studies rewrite docs/RESULTS.md but for the scene sections; a scene study alone "
                          "(cavity) replaces only its own section")
     ap.add_argument("--ny", type=int, nargs="+", help="resolutions of the convergence and work-precision studies")
@@ -1122,7 +1123,7 @@ def main(argv=None):
     R = Runner(a, os.path.join(out, "runs"))
     res, timings = {}, {}
     for name, fn in (("convergence", study_convergence), ("workprec", study_workprec), ("stiff", study_stiff), ("yield", study_yield),
-                     ("cavity", study_cavity.study_cavity)):
+                     ("cavity", study_cavity.study_cavity)) + tuple(study_freesurface.STUDIES.items()):
         if name not in a.studies:
             continue
         ts = time.time()
@@ -1179,6 +1180,9 @@ def check_outputs(a, out, res, R):
         want += ["yield.csv", "yield.png"]
     if "cavity" in res:
         want += ["cavity_newtonian.csv", "cavity_bingham.csv", "cavity_ghia.png", "cavity_bingham_yield.png"]
+    for k, files in study_freesurface.OUTPUTS.items():
+        if k in res:
+            want += files
     problems = [f"missing {w}" for w in want if not os.path.exists(os.path.join(out, w))]
     problems += [f"run {r['name']} ended without a report: {r['stop_reason']}" for r in R.records if r["status"] == "error"]
     if "convergence" in res and res["convergence"]["n_good"] < len(a.ny):
