@@ -307,7 +307,13 @@ add_test(NAME fuzz_command_line COMMAND ${PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/r
 set_tests_properties(fuzz_command_line PROPERTIES LABELS run TIMEOUT 1800 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
 
 # Free-surface scenes (issue 12). Every existing scene runs exactly as before with the free surface off:
-# the pin_poiseuille tests above are bitwise (free_surface no in that scene's terms line).
+# the pin_poiseuille tests above, and the cavity against runs of main's commit 114de66 (before issue 12,
+# tests/data/pin_cavity/README.md): bit for bit explicit, to the solver's tolerance implicit.
+set(PINC ${CMAKE_SOURCE_DIR}/tests/data/pin_cavity)
+set(CAV -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity.opts -progress_interval 0 -cavity_n 12)
+hbsph_run_test(pin_cavity_explicit 2 CHECKS --same-profile ${PINC}/explicit 0 --same-csv centreline.csv ${PINC}/explicit 0 ARGS ${CAV} -max_steps 300)
+hbsph_run_test(pin_cavity_implicit 2 CHECKS --same-profile ${PINC}/implicit_tight 1e-9 --same-csv centreline.csv ${PINC}/implicit_tight 1e-9
+  ARGS ${CAV} -rheology bingham -cavity_bn 10 -viscous_scheme implicit -max_steps 50 ${TIGHT})
 set(FS ${CMAKE_SOURCE_DIR}/inputs)
 set(MM ${CMAKE_SOURCE_DIR}/tests/data/martin_moyce_1952_n2.csv)
 # A tank at rest, 10 rows, for 141 acoustic times H/c0 (the scene's default t_final 10 sqrt(H/g)): the floor
