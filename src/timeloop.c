@@ -5,6 +5,7 @@
      4. x^{n+1} = x^n + dt u^{n+1},  rho^{n+1} = rho^n + dt D rho/Dt
    The loop computes only the terms the scene asked for, and does not know which scene it runs. */
 #include <hbsph/hbsph.h>
+#include <hbsph/free_surface.h>
 
 /* dt = min(C_cfl h/(c0 + |u|max), C_f sqrt(h/|a|max) [, C_v rho0 h^2 / mu_max with -dt_viscous_limit, the
    default for explicit viscosity]) */
@@ -151,6 +152,13 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
     for (PetscInt i = 0; i < nf * d; i++) P->x[i] += P->dr[i];
   if (sim->terms.continuity)
     for (PetscInt i = 0; i < nf; i++) P->rho[i] += dt * P->drho[i];
+  /* A free surface carries no tension (eos_wall.c: p >= 0), so below rho0 a density changes nothing but the
+     volume m/rho. On the surface and next to it, where the neighbours of a thinning jet or a splash move
+     apart and no pressure resists, it would fall without bound (a dam break at 20 particles across the
+     column crossed rho0/2 at T = 2.4): there it is held at rho0, the density of the pressure-free fluid. */
+  if (sim->terms.free_surface && sim->terms.continuity)
+    for (PetscInt i = 0; i < nf; i++)
+      if (P->fs[i] != HBSPH_FS_INTERIOR) P->rho[i] = PetscMax(P->rho[i], sim->eos.rho0);
   PetscFunctionReturn(0);
 }
 

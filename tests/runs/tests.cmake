@@ -330,7 +330,7 @@ hbsph_run_test(run_incline_n10 2 CHECKS --max err_l2_rel=0.125 --equal status=\"
   ARGS -options_file ${FS}/incline.opts -t_final 1 -steady_tol 0 -progress_interval 0)
 # Dam break, 10 particles across a, to T = 2 (t = 0.143 s) against Martin & Moyce's first 7 points: the
 # SPH surge leads the measured one (as inviscid computations do: the experiment's gate took time to open),
-# measured deviation -0.034 .. +0.197 in Z: bound |dZ| <= 0.25.
+# measured deviation -0.033 .. +0.219 in Z (largest at T = 1.83): bound |dZ| <= 0.25.
 hbsph_run_test(run_dambreak_n10 2 CHECKS --max reference_max=0.25 --min reference_points=7 --equal front_reached_end=false --equal status=\"ok\"
   ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -dambreak_reference ${MM} -t_final 0.143 -progress_interval 0)
 # The same on 1 and 2 ranks for 270 steps (T = 0.7): the front history equal to round-off (measured: equal;
@@ -340,7 +340,7 @@ hbsph_run_test(run_dambreak_ranks2 2 CHECKS --same-csv front.csv ${HBSPH_RUN_OUT
   --same-key ${HBSPH_RUN_OUT}/run_dambreak_ranks1 n_free_surface --same-key ${HBSPH_RUN_OUT}/run_dambreak_ranks1 steps
   ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -t_final 0.05 -progress_interval 0 FIXTURES_REQUIRED db_ranks1)
 # A coarse Bingham slump (10 rows, tau' = 0.2) comes to rest (kinetic energy below 1e-3 of its peak,
-# measured at t = 0.30 s) on the floor, clear of its end; slump ratio measured 0.439 (Pashias 0.233: the
+# measured at t = 0.30 s) on the floor, clear of its end; slump ratio measured 0.429 (Pashias 0.233: the
 # plane-strain block at this coarse resolution; docs/RESULTS.md): bounds 0.3 .. 0.55.
 hbsph_run_test(run_slump_n10 2 CHECKS --equal at_rest=true --equal floor_end_reached=false --equal status=\"ok\"
   --max t_rest=1 --min slump_ratio=0.3 --max slump_ratio=0.55 ARGS -options_file ${FS}/slump.opts -slump_n 10 -progress_interval 0)
