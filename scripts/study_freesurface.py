@@ -176,9 +176,10 @@ def section_dambreak(a, res, fig):
                          [[n, r["status"], f(s.get("reference_rms"), ".3f"), f(s.get("reference_max"), ".3f"), f(s.get("steps")),
                            f(s.get("wall_seconds"), ".3g"), f(s.get("particle_steps_per_second"), ".3g")]
                           for n, r in res["runs"] for s in [r["fs"]]]), ""]
-    b = res["bingham"]["fs"]
-    lines += [f"A Bingham column (k 1 Pa s, tau0 100 Pa, implicit): {res['bingham']['status']}, at rest {b.get('at_rest')} at t = "
-              f"{f(b.get('t_rest'), '.3g')} s, front Z = {f(b.get('front_Z'), '.3f')} (the surge slows and stops).", ""]
+    b = res["bingham"]["fs"] if res.get("bingham") else {}
+    if b:
+        lines += [f"A Bingham column (k 1 Pa s, tau0 100 Pa, implicit): {res['bingham']['status']}, at rest {b.get('at_rest')} at t = "
+                  f"{f(b.get('t_rest'), '.3g')} s, front Z = {f(b.get('front_Z'), '.3f')} (the surge slows and stops).", ""]
     lines += [fig(x) for x in res["figs"]] + [""]
     return lines
 
