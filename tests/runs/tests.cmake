@@ -308,10 +308,13 @@ set_tests_properties(fuzz_command_line PROPERTIES LABELS run TIMEOUT 1800 PROCES
 
 # Free-surface scenes (issue 12). Every existing scene runs exactly as before with the free surface off:
 # the pin_poiseuille tests above, and the cavity against runs of main's commit 114de66 (before issue 12,
-# tests/data/pin_cavity/README.md): bit for bit explicit, to the solver's tolerance implicit.
+# tests/data/pin_cavity/README.md): to round-off explicit, to the solver's tolerance implicit.
 set(PINC ${CMAKE_SOURCE_DIR}/tests/data/pin_cavity)
 set(CAV -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity.opts -progress_interval 0 -cavity_n 12)
-hbsph_run_test(pin_cavity_explicit 2 CHECKS --same-profile ${PINC}/explicit 0 --same-csv centreline.csv ${PINC}/explicit 0 ARGS ${CAV} -max_steps 300)
+# Explicit: bit for bit until issue 15's pair loops (a pair entering the support joins its row's active
+# pairs at the end, so the cavity's moving particles sum in another order): measured 1.5e-13 of the
+# column max after it (gammadot), bound 1e-11 (round-off; the Poiseuille pins above stay bitwise).
+hbsph_run_test(pin_cavity_explicit 2 CHECKS --same-profile ${PINC}/explicit 1e-11 --same-csv centreline.csv ${PINC}/explicit 1e-11 ARGS ${CAV} -max_steps 300)
 hbsph_run_test(pin_cavity_implicit 2 CHECKS --same-profile ${PINC}/implicit_tight 1e-9 --same-csv centreline.csv ${PINC}/implicit_tight 1e-9
   ARGS ${CAV} -rheology bingham -cavity_bn 10 -viscous_scheme implicit -max_steps 50 ${TIGHT})
 set(FS ${CMAKE_SOURCE_DIR}/inputs)
