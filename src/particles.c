@@ -42,10 +42,13 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(nlap, 1, PETSC_FALSE);
   F(acons, 6, PETSC_FALSE);
   F(s1, d, PETSC_FALSE);
+  F(fs, 1, PETSC_FALSE);
+  F(fsn, d, PETSC_FALSE);
+  F(lambda, 1, PETSC_FALSE);
 #undef F
   return n;
 }
-#define MAX_FIELDS 32
+#define MAX_FIELDS 48
 
 PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P)
 {

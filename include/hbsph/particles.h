@@ -46,6 +46,9 @@ typedef struct {
   PetscReal *nlap;    /* second moment n_i of -visc_operator normalised (owned fluid and ghosts) */
   PetscReal *acons;   /* A_i of -visc_operator consistent, HBSPH_SYM_MAX */
   PetscReal *s1;      /* sum_j K_ij (A_i : e e) r_ji of -visc_operator consistent, dim */
+  PetscReal *fs;      /* free surface (scenes with one): class HBSPH_FS_INTERIOR, _VICINITY, _SURFACE (free_surface.h) */
+  PetscReal *fsn;     /* free surface: outward unit normal, dim (0 where undefined) */
+  PetscReal *lambda;  /* free surface: smallest eigenvalue of the renormalisation matrix (all neighbours) */
   PetscInt  *row;     /* fluid particles: global row of the viscous unknown (ghosts: the owner's row) */
 } HbsphParticles;
 
