@@ -29,7 +29,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#define CHECKPOINT_FORMAT "hbsph checkpoint 4" /* 4: the kinetic-energy peak of -ke_stop (issue 12) */
+#define CHECKPOINT_FORMAT "hbsph checkpoint 4" /* 3: the steady windows; 4: the kinetic-energy peak of -ke_stop (issue 12) */
 
 /* Read by HbsphCheckpointRead, used by HbsphCheckpointPrimeSolver once the solver exists. */
 static struct {
