@@ -313,10 +313,14 @@ hbsph_run_test(bad_misspelled_petsc 2 CHECKS "--fail=-snes_rtoll 1e-3: not used 
 # The memory estimate (one place: src/preflight.c) against the peak resident memory of the run, 1 rank,
 # 81 rows x 294 columns (24,990 particles, where the particles outweigh the fixed cost). Measured ratios
 # 1.09 (explicit) and 0.92 (implicit); the calibration's spread over sizes is 5-10%: bounds 0.8 and 1.25.
-foreach(scheme explicit implicit)
-  hbsph_run_test(memory_estimate_${scheme} 1 CHECKS --ratio memory_estimate_bytes/memory_peak_bytes=0.8:1.25
-    ARGS ${BENCH} -ny 81 -lx 1.8375 -viscous_scheme ${scheme} -max_steps 5)
-endforeach()
+# Not in the sanitizer build: AddressSanitizer's shadow memory and quarantine inflate the resident memory
+# (the estimate is of the release build's), so there the ratio measures ASan, not hbsph.
+if(NOT HBSPH_SANITIZE)
+  foreach(scheme explicit implicit)
+    hbsph_run_test(memory_estimate_${scheme} 1 CHECKS --ratio memory_estimate_bytes/memory_peak_bytes=0.8:1.25
+      ARGS ${BENCH} -ny 81 -lx 1.8375 -viscous_scheme ${scheme} -max_steps 5)
+  endforeach()
+endif()
 
 # The error contract on 2 ranks (tests/runs/errors_driver.c): one line and exit code 64 on every rank for
 # a refusal, PETSc's full trace for an internal failure, no hang when one rank alone refuses.
