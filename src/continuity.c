@@ -11,35 +11,7 @@
    densities are set by the wall pressure, not evolved. */
 #include <hbsph/hbsph.h>
 #include <hbsph/free_surface.h>
-
-/* Invert a dim x dim matrix; returns PETSC_FALSE if it is (nearly) singular. */
-static PetscBool Invert(PetscInt d, const PetscReal *M, PetscReal *Minv)
-{
-  if (d == 2) {
-    const PetscReal det = M[0] * M[3] - M[1] * M[2];
-    if (PetscAbsReal(det) < 1e-12 * (PetscAbsReal(M[0] * M[3]) + PetscAbsReal(M[1] * M[2]) + 1e-300)) return PETSC_FALSE;
-    Minv[0] = M[3] / det;
-    Minv[1] = -M[1] / det;
-    Minv[2] = -M[2] / det;
-    Minv[3] = M[0] / det;
-    return PETSC_TRUE;
-  }
-  const PetscReal c00 = M[4] * M[8] - M[5] * M[7], c01 = M[5] * M[6] - M[3] * M[8], c02 = M[3] * M[7] - M[4] * M[6];
-  const PetscReal det = M[0] * c00 + M[1] * c01 + M[2] * c02;
-  PetscReal       scale = 0.0;
-  for (PetscInt k = 0; k < 9; k++) scale = PetscMax(scale, PetscAbsReal(M[k]));
-  if (PetscAbsReal(det) < 1e-12 * scale * scale * scale || scale == 0.0) return PETSC_FALSE;
-  Minv[0] = c00 / det;
-  Minv[1] = (M[2] * M[7] - M[1] * M[8]) / det;
-  Minv[2] = (M[1] * M[5] - M[2] * M[4]) / det;
-  Minv[3] = c01 / det;
-  Minv[4] = (M[0] * M[8] - M[2] * M[6]) / det;
-  Minv[5] = (M[2] * M[3] - M[0] * M[5]) / det;
-  Minv[6] = c02 / det;
-  Minv[7] = (M[1] * M[6] - M[0] * M[7]) / det;
-  Minv[8] = (M[0] * M[4] - M[1] * M[3]) / det;
-  return PETSC_TRUE;
-}
+#include <hbsph/operators.h>
 
 /* The pair loops below run over each row's pairs within the support (HbsphNeighbours act[]), with the
    row's own data and the arrays in restrict locals (nothing a store could alias is reloaded per pair),
@@ -84,7 +56,7 @@ HBSPH_INLINE void DensityGradientLoop(const PetscInt d, HbsphSim sim, const Pets
         for (PetscInt b = 0; b < d; b++) s += Minv[a * d + b] * g[b];
         gradrho[i * d + a] = s;
       }
-    } else if (Invert(d, M, Minv)) {
+    } else if (HbsphInvertMatrix(d, M, Minv)) {
       for (PetscInt a = 0; a < d; a++) {
         PetscReal s = 0.0;
         for (PetscInt b = 0; b < d; b++) s += Minv[a * d + b] * g[b];
