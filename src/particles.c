@@ -1,6 +1,7 @@
 #include <hbsph/particles.h>
 
-/* The table of every per-particle real field: its storage, its block size and whether it migrates. */
+/* The table of every per-particle real field: its storage, its block size (0 for a field of an optional
+   group this store has not enabled: never allocated) and whether it migrates. */
 typedef struct {
   PetscReal **ptr;
   PetscInt    bs;
@@ -12,6 +13,7 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   const PetscInt d = P->dim;
   PetscInt       n = 0;
 #define F(field, b, m) t[n++] = (FieldEntry){&P->field, (b), (m)}
+#define FOPT(group, field, b) t[n++] = (FieldEntry){&P->field, (P->fields & (group)) ? (b) : 0, PETSC_FALSE}
   F(x, d, PETSC_TRUE);
   F(u, d, PETSC_TRUE);
   F(rho, 1, PETSC_TRUE);
@@ -35,17 +37,18 @@ static PetscInt FieldTable(HbsphParticles *P, FieldEntry *t)
   F(wnormal, d, PETSC_FALSE);
   F(woffset, 1, PETSC_FALSE);
   F(dr, d, PETSC_FALSE);
-  F(G, d * d, PETSC_FALSE);
-  F(R, d * d, PETSC_FALSE);
-  F(Gs, d * d, PETSC_FALSE);
-  F(mls, HBSPH_MAX_DIM + 1, PETSC_FALSE);
-  F(nlap, 1, PETSC_FALSE);
-  F(acons, 6, PETSC_FALSE);
-  F(s1, d, PETSC_FALSE);
-  F(fs, 1, PETSC_FALSE);
-  F(fsn, d, PETSC_FALSE);
-  F(lambda, 1, PETSC_FALSE);
+  FOPT(HBSPH_FIELDS_OPERATORS, G, d * d);
+  FOPT(HBSPH_FIELDS_OPERATORS, R, d * d);
+  FOPT(HBSPH_FIELDS_OPERATORS, Gs, d * d);
+  FOPT(HBSPH_FIELDS_OPERATORS, mls, HBSPH_MAX_DIM + 1);
+  FOPT(HBSPH_FIELDS_OPERATORS, nlap, 1);
+  FOPT(HBSPH_FIELDS_OPERATORS, acons, 6);
+  FOPT(HBSPH_FIELDS_OPERATORS, s1, d);
+  FOPT(HBSPH_FIELDS_FREE_SURFACE, fs, 1);
+  FOPT(HBSPH_FIELDS_FREE_SURFACE, fsn, d);
+  FOPT(HBSPH_FIELDS_FREE_SURFACE, lambda, 1);
 #undef F
+#undef FOPT
   return n;
 }
 #define MAX_FIELDS 48
@@ -97,6 +100,7 @@ PetscErrorCode HbsphParticlesReserve(HbsphParticles *P, PetscInt capacity)
   n      = FieldTable(P, t);
   for (PetscInt f = 0; f < n; f++) {
     PetscReal *a;
+    if (!t[f].bs) continue; /* an optional group not enabled */
     PetscCall(PetscCalloc1(newcap * t[f].bs, &a));
     if (*t[f].ptr) PetscCall(PetscArraycpy(a, *t[f].ptr, used * t[f].bs));
     PetscCall(PetscFree(*t[f].ptr));
@@ -110,6 +114,20 @@ PetscErrorCode HbsphParticlesReserve(HbsphParticles *P, PetscInt capacity)
     P->row = r;
   }
   P->capacity = newcap;
+  PetscFunctionReturn(0);
+}
+
+/* Allocate the optional field groups `groups` (HbsphFieldGroup bits) at the present capacity, zeroed. */
+PetscErrorCode HbsphParticlesEnableFields(HbsphParticles *P, PetscInt groups)
+{
+  FieldEntry t[MAX_FIELDS];
+  PetscInt   n;
+
+  PetscFunctionBeginUser;
+  P->fields |= groups;
+  n = FieldTable(P, t);
+  for (PetscInt f = 0; f < n; f++)
+    if (t[f].bs && !*t[f].ptr) PetscCall(PetscCalloc1(P->capacity * t[f].bs, t[f].ptr));
   PetscFunctionReturn(0);
 }
 

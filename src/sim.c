@@ -1,5 +1,6 @@
 /* The simulation object: options (each validated where it is read), set-up and the run summary. */
 #include <hbsph/hbsph.h>
+#include <hbsph/viscous_terms.h>
 #include <hbsph/errors.h>
 
 const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
@@ -237,6 +238,7 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_SETUP));
   PetscCall(HbsphParticlesCreate(sim->dim, &sim->P));
+  PetscCall(HbsphParticlesEnableFields(sim->P, (HbsphOperatorsArePaper(sim) ? 0 : HBSPH_FIELDS_OPERATORS) | (sim->terms.free_surface ? HBSPH_FIELDS_FREE_SURFACE : 0)));
   PetscCall(HbsphDomainCreate(sim->comm, sim->dim, sim->scene.lo, sim->scene.hi, sim->scene.periodic, sim->kernel.support + sim->skin, &sim->D));
   PetscCall(HbsphDomainSetFromOptions(sim->D));
   PetscCall(HbsphNeighboursCreate(sim->kernel.support + sim->skin, &sim->N));

@@ -10,9 +10,17 @@
 
 typedef enum { HBSPH_KIND_FLUID = 0, HBSPH_KIND_WALL = 1 } HbsphKind;
 
+/* Optional groups of scratch fields, allocated only for runs that use them (HbsphParticlesEnableFields):
+   the others stay NULL and cost no memory. */
+typedef enum {
+  HBSPH_FIELDS_OPERATORS    = 1, /* G ... s1: any operator option other than the paper's (operators.h) */
+  HBSPH_FIELDS_FREE_SURFACE = 2  /* fs, fsn, lambda: scenes with a free surface */
+} HbsphFieldGroup;
+
 typedef struct {
   PetscInt dim;
   PetscInt n_owned, n_fluid, n_ghost, capacity;
+  PetscInt fields; /* the optional groups allocated (HbsphFieldGroup bits) */
 
   /* migrating */
   PetscReal *x;    /* position, dim */
@@ -59,6 +67,7 @@ PetscErrorCode HbsphParticlesCreate(PetscInt dim, HbsphParticles **P);
 PetscErrorCode HbsphParticlesDestroy(HbsphParticles **P);
 void           HbsphParticlesComputeVolumes(HbsphParticles *P, PetscBool pressure);
 PetscErrorCode HbsphParticlesReserve(HbsphParticles *P, PetscInt capacity);
+PetscErrorCode HbsphParticlesEnableFields(HbsphParticles *P, PetscInt groups);
 PetscErrorCode HbsphParticlesRecordSize(const HbsphParticles *P, PetscInt *record);
 PetscErrorCode HbsphParticlesPack(const HbsphParticles *P, PetscInt i, PetscReal *record);
 PetscErrorCode HbsphParticlesUnpack(HbsphParticles *P, PetscInt i, const PetscReal *record);
