@@ -392,9 +392,16 @@ static void OneLine(char *s)
     if (*c == '\n' || *c == '\r' || *c == '\t') *c = ' ';
   DropDot(s, "inf.");
   DropDot(s, "nan.");
-  /* and integral values as "1.": drop a dot between a digit and something that is not one */
-  for (char *c = s + 1; *c; c++)
-    if (*c == '.' && isdigit((unsigned char)c[-1]) && !isdigit((unsigned char)c[1]) && c[1] != 'e') memmove(c, c + 1, strlen(c + 1) + 1);
+  /* and integral values as "1.": drop the dot that ends a number, one whose digits follow no letter, '_',
+     '/' or '.' and are followed by no letter, digit, '_' or '/' (so file names such as run1.csv are kept) */
+  for (char *c = s + 1; *c; c++) {
+    const unsigned char next = (unsigned char)c[1];
+    char               *b    = c;
+    if (*c != '.' || !isdigit((unsigned char)c[-1]) || isalnum(next) || next == '_' || next == '/') continue;
+    while (b > s && isdigit((unsigned char)b[-1])) b--;
+    if (b > s && (isalpha((unsigned char)b[-1]) || b[-1] == '_' || b[-1] == '/' || b[-1] == '.')) continue;
+    memmove(c, c + 1, strlen(c + 1) + 1);
+  }
   /* collapse runs of spaces and trim */
   char *w = s;
   for (char *r = s; *r; r++)

@@ -12,6 +12,7 @@
    noise from a steady flow) and, with -cavity_reference, the deviation from published points (the run's
    error measure against time, instantaneous, and reference.csv, averaged like the centrelines). */
 #include <hbsph/hbsph.h>
+#include <hbsph/reference.h>
 
 typedef struct {
   PetscReal  L, U;
@@ -72,94 +73,36 @@ static PetscErrorCode CreateParticles(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
-/* Reference points from a CSV file with header line,x,y,ux,uy: `vertical` rows give ux at (x, y) on a
-   vertical line, `horizontal` rows uy; coordinates in units of L, velocities in units of U; lines starting
-   with # are comments. Points on the walls are the boundary conditions and are left out (an SPH sample on
-   the lid averages the lid's particles with the fluid's, which says nothing about the flow). Rank 0 reads,
-   everybody checks (one message on every rank, the same exit). */
+/* A row of the reference file, line,x,y,ux,uy: `vertical` rows give ux at (x, y) on a vertical line,
+   `horizontal` rows uy; coordinates in units of L, velocities in units of U. Points on the walls are the
+   boundary conditions and are left out (an SPH sample on the lid averages the lid's particles with the
+   fluid's, which says nothing about the flow). Row: (vertical, x, y, value). */
+static int ReferenceRow(char *f[], int nf, PetscReal *row)
+{
+  char   kind[32];
+  double x, y, ux = NAN, uy = NAN;
+
+  if (nf != 5 || sscanf(f[0], "%31s", kind) != 1 || sscanf(f[1], "%lf", &x) != 1 || sscanf(f[2], "%lf", &y) != 1) return -1;
+  (void)sscanf(f[3], "%lf", &ux); /* one of the two is empty */
+  (void)sscanf(f[4], "%lf", &uy);
+  const PetscBool vertical = (PetscBool)!strcmp(kind, "vertical"), horizontal = (PetscBool)!strcmp(kind, "horizontal");
+  const double    v        = vertical ? ux : uy;
+  if (!(vertical || horizontal) || PetscIsInfOrNanReal(v) || PetscIsInfOrNanReal(x) || PetscIsInfOrNanReal(y)) return -1;
+  if (x <= 0.0 || x >= 1.0 || y <= 0.0 || y >= 1.0) return 0; /* on a wall: a boundary condition, not a result */
+  row[0] = vertical ? 1.0 : 0.0;
+  row[1] = x;
+  row[2] = y;
+  row[3] = v;
+  return 1;
+}
+
 static PetscErrorCode ReadReference(HbsphSim sim, Cavity *s)
 {
-  PetscInt n = 0, bad_line = 0, cap = 0;
-  int      status = 0; /* 0 fine, 1 cannot open, 2 bad header, 3 bad row, 4 empty */
-  PetscReal *buf = NULL; /* (vertical, x, y, value) per point */
+  PetscReal *buf;
+  PetscInt   n;
 
   PetscFunctionBeginUser;
-  if (sim->rank == 0) {
-    FILE *fp = fopen(s->reference, "r");
-    char  line[1024];
-    if (!fp) status = 1;
-    else {
-      PetscInt lineno = 0;
-      PetscBool header = PETSC_FALSE;
-      while (fgets(line, sizeof(line), fp)) {
-        char  kind[32], *c = line;
-        double x, y, ux = NAN, uy = NAN;
-        lineno++;
-        while (*c == ' ' || *c == '\t') c++;
-        if (*c == '#' || *c == '\n' || *c == '\r' || *c == 0) continue;
-        if (!header) {
-          if (strncmp(c, "line,x,y,ux,uy", 14)) {
-            status   = 2;
-            bad_line = lineno;
-            break;
-          }
-          header = PETSC_TRUE;
-          continue;
-        }
-        {
-          /* fields may be empty: parse by hand */
-          char *f[5] = {NULL};
-          int   nf   = 0;
-          f[nf++]    = c;
-          for (char *p = c; *p && nf < 5; p++)
-            if (*p == ',') {
-              *p      = 0;
-              f[nf++] = p + 1;
-            }
-          if (nf != 5 || sscanf(f[0], "%31s", kind) != 1 || sscanf(f[1], "%lf", &x) != 1 || sscanf(f[2], "%lf", &y) != 1) {
-            status   = 3;
-            bad_line = lineno;
-            break;
-          }
-          (void)sscanf(f[3], "%lf", &ux);
-          (void)sscanf(f[4], "%lf", &uy);
-          const PetscBool vertical = (PetscBool)!strcmp(kind, "vertical"), horizontal = (PetscBool)!strcmp(kind, "horizontal");
-          const double    v        = vertical ? ux : uy;
-          if (!(vertical || horizontal) || PetscIsInfOrNanReal(v) || PetscIsInfOrNanReal(x) || PetscIsInfOrNanReal(y)) {
-            status   = 3;
-            bad_line = lineno;
-            break;
-          }
-          if (x <= 0.0 || x >= 1.0 || y <= 0.0 || y >= 1.0) continue; /* on a wall: a boundary condition, not a result */
-          if (n + 1 > cap) {
-            cap = PetscMax(64, 2 * cap);
-            PetscCall(PetscRealloc(4 * cap * sizeof(PetscReal), &buf));
-          }
-          buf[4 * n]     = vertical ? 1.0 : 0.0;
-          buf[4 * n + 1] = x;
-          buf[4 * n + 2] = y;
-          buf[4 * n + 3] = v;
-          n++;
-        }
-      }
-      fclose(fp);
-      if (!status && !n) status = 4;
-    }
-  }
-  {
-    PetscInt64 msg[3] = {status, bad_line, n};
-    PetscCallMPI(MPI_Bcast(msg, 3, MPIU_INT64, 0, sim->comm));
-    status   = (int)msg[0];
-    bad_line = (PetscInt)msg[1];
-    n        = (PetscInt)msg[2];
-  }
-  if (status) PetscCall(PetscFree(buf));
-  PetscCheck(status != 1, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_reference %s cannot be read", s->reference);
-  PetscCheck(status != 2, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_reference %s: line %" PetscInt_FMT " is not the header line,x,y,ux,uy", s->reference, bad_line);
-  PetscCheck(status != 3, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_reference %s: line %" PetscInt_FMT " is not 'vertical,x,y,ux,' or 'horizontal,x,y,,uy' with finite numbers", s->reference, bad_line);
-  PetscCheck(status != 4, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_reference %s holds no points", s->reference);
-  if (sim->rank) PetscCall(PetscMalloc1(4 * n, &buf));
-  PetscCallMPI(MPI_Bcast(buf, (PetscMPIInt)(4 * n), MPIU_REAL, 0, sim->comm));
+  PetscCall(HbsphReferenceRead(sim, "-cavity_reference", s->reference, "line,x,y,ux,uy", "'vertical,x,y,ux,' or 'horizontal,x,y,,uy' with finite numbers", 4, ReferenceRow, &n, &buf));
   s->nref = n;
   PetscCall(PetscMalloc4(n, &s->ref_vertical, n, &s->ref_x, n, &s->ref_y, n, &s->ref_value));
   for (PetscInt q = 0; q < n; q++) {

@@ -10,6 +10,7 @@
    reference_rms and reference_max in summary.json). With a yield-stress fluid the surge slows and stops:
    -ke_stop ends the run at rest. */
 #include <hbsph/hbsph.h>
+#include <hbsph/reference.h>
 #include <hbsph/tank.h>
 #include <hbsph/free_surface.h>
 
@@ -167,68 +168,24 @@ static PetscErrorCode Report(HbsphSim sim, HbsphSummary summary)
   PetscFunctionReturn(0);
 }
 
-/* (T, Z) points from a CSV file with the header T,Z; lines starting with # are comments. Rank 0 reads,
-   every rank checks (the same message and exit everywhere). */
+/* A row of the reference file, T,Z (Martin & Moyce's points). */
+static int ReferenceRow(char *f[], int nf, PetscReal *row)
+{
+  double T, Z;
+
+  if (nf != 2 || sscanf(f[0], "%lf", &T) != 1 || sscanf(f[1], "%lf", &Z) != 1 || !(T >= 0.0 && T < PETSC_MAX_REAL) || PetscIsInfOrNanReal(Z)) return -1;
+  row[0] = T;
+  row[1] = Z;
+  return 1;
+}
+
 static PetscErrorCode ReadReference(HbsphSim sim, Dambreak *s)
 {
-  PetscInt   n = 0, cap = 0, bad_line = 0;
-  int        status = 0; /* 0 fine, 1 cannot open, 2 bad header, 3 bad row, 4 empty */
-  PetscReal *buf = NULL;
+  PetscReal *buf;
+  PetscInt   n;
 
   PetscFunctionBeginUser;
-  if (sim->rank == 0) {
-    FILE *fp = fopen(s->reference, "r");
-    char  line[512];
-    if (!fp) status = 1;
-    else {
-      PetscInt  lineno = 0;
-      PetscBool header = PETSC_FALSE;
-      while (fgets(line, sizeof(line), fp)) {
-        char  *c = line;
-        double T, Z;
-        lineno++;
-        while (*c == ' ' || *c == '\t') c++;
-        if (*c == '#' || *c == '\n' || *c == '\r' || *c == 0) continue;
-        if (!header) {
-          if (strncmp(c, "T,Z", 3)) {
-            status   = 2;
-            bad_line = lineno;
-            break;
-          }
-          header = PETSC_TRUE;
-          continue;
-        }
-        if (sscanf(c, "%lf,%lf", &T, &Z) != 2 || !(T >= 0.0 && T < PETSC_MAX_REAL) || PetscIsInfOrNanReal(Z)) {
-          status   = 3;
-          bad_line = lineno;
-          break;
-        }
-        if (n + 1 > cap) {
-          cap = PetscMax(32, 2 * cap);
-          PetscCall(PetscRealloc(2 * cap * sizeof(PetscReal), &buf));
-        }
-        buf[2 * n]     = T;
-        buf[2 * n + 1] = Z;
-        n++;
-      }
-      fclose(fp);
-      if (!status && !n) status = 4;
-    }
-  }
-  {
-    PetscInt64 msg[3] = {status, bad_line, n};
-    PetscCallMPI(MPI_Bcast(msg, 3, MPIU_INT64, 0, sim->comm));
-    status   = (int)msg[0];
-    bad_line = (PetscInt)msg[1];
-    n        = (PetscInt)msg[2];
-  }
-  if (status) PetscCall(PetscFree(buf));
-  PetscCheck(status != 1, sim->comm, PETSC_ERR_USER_INPUT, "-dambreak_reference %s cannot be read", s->reference);
-  PetscCheck(status != 2, sim->comm, PETSC_ERR_USER_INPUT, "-dambreak_reference %s: line %" PetscInt_FMT " is not the header T,Z", s->reference, bad_line);
-  PetscCheck(status != 3, sim->comm, PETSC_ERR_USER_INPUT, "-dambreak_reference %s: line %" PetscInt_FMT " is not 'T,Z' with finite numbers, T >= 0", s->reference, bad_line);
-  PetscCheck(status != 4, sim->comm, PETSC_ERR_USER_INPUT, "-dambreak_reference %s holds no points", s->reference);
-  if (sim->rank) PetscCall(PetscMalloc1(2 * n, &buf));
-  PetscCallMPI(MPI_Bcast(buf, (PetscMPIInt)(2 * n), MPIU_REAL, 0, sim->comm));
+  PetscCall(HbsphReferenceRead(sim, "-dambreak_reference", s->reference, "T,Z", "'T,Z' with finite numbers, T >= 0", 2, ReferenceRow, &n, &buf));
   s->nref = n;
   PetscCall(PetscMalloc2(n, &s->ref_T, n, &s->ref_Z));
   for (PetscInt q = 0; q < n; q++) {

@@ -269,6 +269,14 @@ hbsph_run_test(bad_cavity_bn 2 CHECKS "--fail=-cavity_bn -1: allowed >= 0" ARGS 
 hbsph_run_test(bad_cavity_bn_newtonian 2 CHECKS "--fail=-cavity_bn 5\\.? needs a rheology with a yield stress" ARGS -scene cavity -rheology newtonian -cavity_bn 5)
 hbsph_run_test(bad_cavity_bn_tau0 2 CHECKS "--fail=-cavity_bn 5\\.? and -hb_tau0 both set the yield stress" ARGS -scene cavity -rheology bingham -cavity_bn 5 -hb_tau0 1)
 hbsph_run_test(bad_cavity_reference 2 CHECKS "--fail=-cavity_reference .*no_such.csv cannot be read" ARGS -scene cavity -cavity_reference ${CMAKE_CURRENT_BINARY_DIR}/no_such.csv)
+# Reference files that are not (src/reference.c, shared by the scenes): a bad row and a wrong header, the
+# line named and the file's name kept whole in the one-line form (it once lost "bad_row.csv"'s dot).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad_row.csv "# a comment\nline,x,y,ux,uy\nvertical,0.5,0.5,abc,\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad_header.csv "T,Q\n0.4,1.1\n")
+hbsph_run_test(bad_cavity_reference_row 2 CHECKS "--fail=-cavity_reference .*/bad_row\\.csv: line 3 is not 'vertical,x,y,ux,' or 'horizontal,x,y,,uy' with finite numbers"
+  ARGS -scene cavity -cavity_reference ${CMAKE_CURRENT_BINARY_DIR}/bad_row.csv)
+hbsph_run_test(bad_dambreak_reference_header 2 CHECKS "--fail=-dambreak_reference .*/bad_header\\.csv: line 1 is not the header T,Z"
+  ARGS -options_file ${CMAKE_SOURCE_DIR}/inputs/dambreak.opts -dambreak_reference ${CMAKE_CURRENT_BINARY_DIR}/bad_header.csv)
 
 # 1 and 2 ranks agree to round-off on the cavity (explicit, 300 steps of 16 x 16, the lid moving):
 # measured 7.9e-14 of the column maximum; the 1e-9 bound of run_ranks2_ny11.
