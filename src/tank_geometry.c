@@ -122,3 +122,28 @@ PetscErrorCode HbsphTankCreateParticles(HbsphSim sim, const HbsphTank *t)
   }
   PetscFunctionReturn(0);
 }
+
+/* The hooks of a tank scene: its context begins with the HbsphTank. */
+static PetscReal TankSceneWallSurface(HbsphSim sim, const PetscReal *x, PetscReal *normal)
+{
+  return HbsphTankWallSurface((const HbsphTank *)sim->scene.ctx, x, normal);
+}
+
+static PetscBool TankSceneFluidInside(HbsphSim sim, const PetscReal *x)
+{
+  return HbsphTankFluidInside((const HbsphTank *)sim->scene.ctx, x);
+}
+
+static PetscErrorCode TankSceneCreateParticles(HbsphSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(HbsphTankCreateParticles(sim, (const HbsphTank *)sim->scene.ctx));
+  PetscFunctionReturn(0);
+}
+
+void HbsphTankSceneSetHooks(HbsphScene *scene)
+{
+  scene->create_particles = TankSceneCreateParticles;
+  scene->wall_surface     = TankSceneWallSurface;
+  scene->fluid_inside     = TankSceneFluidInside;
+}

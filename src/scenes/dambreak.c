@@ -15,9 +15,9 @@
 #include <hbsph/free_surface.h>
 
 typedef struct {
+  HbsphTank tank; /* first: the tank scenes' shared hooks (HbsphTankSceneSetHooks) read it there */
   PetscReal a, H, L, W;
   PetscInt  n;
-  HbsphTank tank;
   char      reference[PETSC_MAX_PATH_LEN];
   PetscInt  nref;
   PetscReal *ref_T, *ref_Z;
@@ -26,23 +26,6 @@ typedef struct {
   PetscReal *rec; /* (t, x_front) pairs */
   PetscReal  T_next;
 } Dambreak;
-
-static PetscReal WallSurface(HbsphSim sim, const PetscReal *x, PetscReal *normal)
-{
-  return HbsphTankWallSurface(&((const Dambreak *)sim->scene.ctx)->tank, x, normal);
-}
-
-static PetscBool FluidInside(HbsphSim sim, const PetscReal *x)
-{
-  return HbsphTankFluidInside(&((const Dambreak *)sim->scene.ctx)->tank, x);
-}
-
-static PetscErrorCode CreateParticles(HbsphSim sim)
-{
-  PetscFunctionBeginUser;
-  PetscCall(HbsphTankCreateParticles(sim, &((const Dambreak *)sim->scene.ctx)->tank));
-  PetscFunctionReturn(0);
-}
 
 /* T per unit time: n sqrt(g/a) = sqrt(g H)/a */
 static PetscReal TimeScale(HbsphSim sim)
@@ -281,9 +264,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Dambreak(HbsphSim sim, HbsphScene *
   PetscCall(PetscStrncpy(scene->name, "dambreak", sizeof(scene->name)));
   HbsphTankDomain(t, t->wall_top, scene->lo, scene->hi);
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) scene->periodic[k] = PETSC_FALSE;
-  scene->create_particles = CreateParticles;
-  scene->wall_surface     = WallSurface;
-  scene->fluid_inside     = FluidInside;
+  HbsphTankSceneSetHooks(scene);
   scene->monitor          = Monitor;
   scene->view             = View;
   scene->report           = Report;

@@ -21,28 +21,11 @@
 #include <hbsph/free_surface.h>
 
 typedef struct {
+  HbsphTank tank; /* first: the tank scenes' shared hooks (HbsphTankSceneSetHooks) read it there */
   PetscReal H0, D0, floor, tau_prime;
   PetscInt  n;
   PetscBool tau_prime_set;
-  HbsphTank tank;
 } Slump;
-
-static PetscReal WallSurface(HbsphSim sim, const PetscReal *x, PetscReal *normal)
-{
-  return HbsphTankWallSurface(&((const Slump *)sim->scene.ctx)->tank, x, normal);
-}
-
-static PetscBool FluidInside(HbsphSim sim, const PetscReal *x)
-{
-  return HbsphTankFluidInside(&((const Slump *)sim->scene.ctx)->tank, x);
-}
-
-static PetscErrorCode CreateParticles(HbsphSim sim)
-{
-  PetscFunctionBeginUser;
-  PetscCall(HbsphTankCreateParticles(sim, &((const Slump *)sim->scene.ctx)->tank));
-  PetscFunctionReturn(0);
-}
 
 /* the shallow-layer deposit's radius (half-width in 2D) R and height h(0) for the yield stress tau0 */
 static void Lubrication(HbsphSim sim, PetscReal tau0, PetscReal *R, PetscReal *h0)
@@ -226,9 +209,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Slump(HbsphSim sim, HbsphScene *sce
     scene->hi[k]       = 1.0;
     scene->periodic[k] = PETSC_FALSE;
   }
-  scene->create_particles = CreateParticles;
-  scene->wall_surface     = WallSurface;
-  scene->fluid_inside     = FluidInside;
+  HbsphTankSceneSetHooks(scene);
   scene->view             = View;
   scene->report           = Report;
   scene->configure        = Configure;

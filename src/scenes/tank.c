@@ -11,28 +11,11 @@
 #include <hbsph/tank.h>
 
 typedef struct {
+  HbsphTank tank; /* first: the tank scenes' shared hooks (HbsphTankSceneSetHooks) read it there */
   PetscReal W, H;
   PetscInt  n;
-  HbsphTank tank;
   PetscReal umax_run; /* the largest fluid speed of any step */
 } Tank;
-
-static PetscReal WallSurface(HbsphSim sim, const PetscReal *x, PetscReal *normal)
-{
-  return HbsphTankWallSurface(&((const Tank *)sim->scene.ctx)->tank, x, normal);
-}
-
-static PetscBool FluidInside(HbsphSim sim, const PetscReal *x)
-{
-  return HbsphTankFluidInside(&((const Tank *)sim->scene.ctx)->tank, x);
-}
-
-static PetscErrorCode CreateParticles(HbsphSim sim)
-{
-  PetscFunctionBeginUser;
-  PetscCall(HbsphTankCreateParticles(sim, &((const Tank *)sim->scene.ctx)->tank));
-  PetscFunctionReturn(0);
-}
 
 static PetscErrorCode Monitor(HbsphSim sim)
 {
@@ -164,9 +147,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Tank(HbsphSim sim, HbsphScene *scen
   PetscCall(PetscStrncpy(scene->name, "tank", sizeof(scene->name)));
   HbsphTankDomain(t, t->wall_top, scene->lo, scene->hi);
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) scene->periodic[k] = PETSC_FALSE;
-  scene->create_particles = CreateParticles;
-  scene->wall_surface     = WallSurface;
-  scene->fluid_inside     = FluidInside;
+  HbsphTankSceneSetHooks(scene);
   scene->monitor          = Monitor;
   scene->view             = View;
   scene->report           = Report;
