@@ -254,6 +254,22 @@ static PetscErrorCode CheckSteady(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
+/* The fields of the present state that the reports and the first time step read (volumes, shear rate and
+   viscosity, free-surface classes), from the positions, velocities and densities with their halo current. */
+static PetscErrorCode StateFields(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+
+  PetscFunctionBeginUser;
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  if (sim->terms.viscosity) {
+    PetscCall(HbsphUpdateOperatorGeometry(sim));
+    PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  }
+  if (sim->terms.free_surface) PetscCall(HbsphComputeFreeSurface(sim));
+  PetscFunctionReturn(0);
+}
+
 /* Undo the step just taken (found to diverge): back to the state at its start. */
 static PetscErrorCode UndoStep(HbsphSim sim)
 {
@@ -281,12 +297,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   if (!sim->restarted) {
     /* The viscosity of the initial state sets the first explicit viscous limit. */
     PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
-    HbsphParticlesComputeVolumes(P, PETSC_FALSE);
-    if (sim->terms.viscosity) {
-      PetscCall(HbsphUpdateOperatorGeometry(sim));
-      PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
-    }
-    if (sim->terms.free_surface) PetscCall(HbsphComputeFreeSurface(sim));
+    PetscCall(StateFields(sim));
     sim->amax = PetscSqrtReal(HbsphDot(sim->dim, sim->body, sim->body));
     {
       PetscReal mu = 0.0;
@@ -355,12 +366,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
   PetscCall(HbsphNeighboursUpdateKernel(sim->N, P, &sim->kernel));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->u, P->dim));
   PetscCall(HbsphHaloUpdate(sim->D, P, P->rho, 1)); /* the last step changed rho: the ghosts' too */
-  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
-  if (sim->terms.viscosity) {
-    PetscCall(HbsphUpdateOperatorGeometry(sim));
-    PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
-  }
-  if (sim->terms.free_surface) PetscCall(HbsphComputeFreeSurface(sim));
+  PetscCall(StateFields(sim));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
   PetscCall(HbsphOutputSnapshot(sim));
   PetscFunctionReturn(0);
