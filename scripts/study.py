@@ -1042,6 +1042,8 @@ def main(argv=None):
     ap.add_argument("--mpiexec", default=shutil.which("mpiexec") or "mpiexec")
     ap.add_argument("--mpiflags", default=os.environ.get("HBSPH_MPIEXEC_FLAGS", "--allow-run-as-root --oversubscribe"))
     ap.add_argument("--ranks", type=int, default=2)
+    ap.add_argument("--cavity-mode", choices=["smoke", "coarse", "full"], default=None,
+                    help="the cavity study's set of runs (default --mode; coarse: the Bingham series at N = 12)")
     ap.add_argument("--out", default=None, help="results folder (default results/<mode>)")
     ap.add_argument("--studies", nargs="+", default=["convergence", "workprec", "stiff", "yield", "cavity", "incline", "dambreak", "slump"],
                     choices=["convergence", "workprec", "stiff", "yield", "cavity", "incline", "dambreak", "slump"],
@@ -1180,7 +1182,7 @@ def check_outputs(a, out, res, R):
     if "yield" in res:
         want += ["yield.csv", "yield.png"]
     if "cavity" in res:
-        want += ["cavity_newtonian.csv", "cavity_bingham.csv", "cavity_ghia.png", "cavity_bingham_yield.png"]
+        want += ["cavity_newtonian.csv", "cavity_bingham.csv", "cavity_bingham_yield.png"] + (["cavity_ghia.png"] if res["cavity"]["newtonian"] else [])
     for k, files in study_freesurface.OUTPUTS.items():
         if k in res:
             want += files

@@ -24,9 +24,20 @@ GHIA = os.path.join(REPO, "tests", "data", "ghia1982_re100.csv")
 MODES = {
     "smoke": dict(newtonian_n=[12], newtonian_extra=["-t_final", "0.3"], bingham_n=12, bn=[0, 10], bingham_extra=["-t_final", "0.002"],
                   reg_bn=10, reg_gamma0=[1e-2, 1e-3], explicit_bn=[10], explicit_steps=20, timeout=120.0),
+    # the Bingham series at N = 12, where every Bingham number reaches steady state (docs/RESULTS.md "Bingham
+    # cavity"): gd0 = 0.1 for the series (at N = 12 the paper's particle shear rate sees no plug below it);
+    # steady from windows of 0.05 s (5 viscous times rho L^2 / mu) changing by less than 10% per second
+    "coarse": dict(newtonian_n=[], newtonian_extra=[], bingham_n=12, bingham_gamma0=1e-1, bn=[0, 1, 10, 100, 1000],
+                   bingham_extra=["-t_final", "2", "-steady_window", "0.05", "-steady_interval", "10", "-steady_tol", "0.1", "-steady_average", "0.05"],
+                   reg_bn=10, reg_gamma0=[1e-1, 1e-2, 1e-3], explicit_bn=[100, 1000], explicit_steps=200, timeout=1800.0),
     "full": dict(newtonian_n=[25, 50, 100], newtonian_extra=[], bingham_n=50, bn=[0, 1, 10, 100, 1000], bingham_extra=[],
                  reg_bn=100, reg_gamma0=[1e-1, 1e-2, 1e-3, 1e-4], explicit_bn=[100, 1000], explicit_steps=200, timeout=7200.0),
 }
+
+
+def cavity_mode(a):
+    """The cavity's own set (--cavity-mode), else the study's mode."""
+    return getattr(a, "cavity_mode", None) or a.mode
 
 
 def read_centreline(d):
@@ -68,16 +79,17 @@ def run_cavity(R, name, options_file, opts, limit, study="cavity"):
 
 
 def study_cavity(a, R, out):
-    m = MODES[a.mode]
+    m = MODES[cavity_mode(a)]
     res = {"newtonian": [], "bingham": [], "reg": [], "explicit": [], "figs": []}
     # 1. Newtonian, Re = 100, against Ghia
     for n in m["newtonian_n"]:
         rec = run_cavity(R, f"cavity_re100_n{n}", CAVITY_OPTS, ["-cavity_n", str(n), "-cavity_reference", GHIA] + m["newtonian_extra"], m["timeout"])
         res["newtonian"].append((n, rec))
     # 2. Bingham, creeping flow, implicit
+    G0 = ["-hb_gamma0", f"{m['bingham_gamma0']:g}"] if m.get("bingham_gamma0") else []
     for bn in m["bn"]:
         rec = run_cavity(R, f"cavity_bingham_bn{bn:g}_n{m['bingham_n']}", BINGHAM_OPTS,
-                         ["-cavity_n", str(m["bingham_n"]), "-cavity_bn", f"{bn:g}"] + m["bingham_extra"], m["timeout"])
+                         ["-cavity_n", str(m["bingham_n"]), "-cavity_bn", f"{bn:g}"] + G0 + m["bingham_extra"], m["timeout"])
         res["bingham"].append((bn, rec))
     # 3. the regularisation
     for g0 in m["reg_gamma0"]:
@@ -88,7 +100,7 @@ def study_cavity(a, R, out):
     implicit = {bn: rec for bn, rec in res["bingham"]}
     for bn in m["explicit_bn"]:
         rec = run_cavity(R, f"cavity_bingham_bn{bn:g}_explicit", BINGHAM_OPTS,
-                         ["-cavity_n", str(m["bingham_n"]), "-cavity_bn", f"{bn:g}", "-viscous_scheme", "explicit",
+                         ["-cavity_n", str(m["bingham_n"]), "-cavity_bn", f"{bn:g}"] + G0 + ["-viscous_scheme", "explicit",
                           "-max_steps", str(m["explicit_steps"]), "-steady_tol", "0"], m["timeout"])
         s, imp = rec["cavity"], implicit.get(bn)
         t_target = None
@@ -180,7 +192,7 @@ def figures(a, res, out):
         for x in ax:
             x.grid(alpha=0.3)
             x.legend(fontsize=8)
-        fig.suptitle(f"Bingham cavity, Bn = {MODES[a.mode]['reg_bn']:g}: the regularisation tightened")
+        fig.suptitle(f"Bingham cavity, Bn = {MODES[cavity_mode(a)]['reg_bn']:g}: the regularisation tightened")
         fig.tight_layout()
         fn = "cavity_regularisation.png"
         fig.savefig(os.path.join(out, fn), dpi=110)
@@ -192,7 +204,7 @@ def figures(a, res, out):
 def section(a, res, fig):
     """The cavity section of RESULTS.md, as a list of lines; fig(name) copies a figure and links it."""
     f = L.fmt
-    m = MODES[a.mode]
+    m = MODES[cavity_mode(a)]
     lines = ["## Lid-driven cavity (issue 11)", "",
              "Regenerate this section alone: `/usr/bin/python3 scripts/study.py --mode " + a.mode + " --studies cavity` "
              "(it replaces only this section of docs/RESULTS.md).", "",

@@ -18,6 +18,7 @@ PetscErrorCode HbsphRheologyRegisterAll(void)
   PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "power_law", HbsphRheologyPowerLaw));
   PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "newtonian", HbsphRheologyNewtonian));
   PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "papanastasiou", HbsphRheologyPapanastasiou));
+  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "bercovier_engelman", HbsphRheologyBercovierEngelman));
   PetscFunctionReturn(0);
 }
 

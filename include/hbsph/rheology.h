@@ -1,6 +1,6 @@
 /* Generalised-Newtonian rheology models, PHYSICS.md "Rheology". Each returns the effective viscosity
-   mu_eff(gd) and its derivative d mu_eff / d gd (Newton needs it). All but Newtonian and Papanastasiou's
-   yield term are regularised as a bi-viscosity model (Tanner & Milthorpe): below gd0 the viscosity is
+   mu_eff(gd) and its derivative d mu_eff / d gd (Newton needs it). All but Newtonian, Papanastasiou's
+   yield term and Bercovier-Engelman are regularised as a bi-viscosity model (Tanner & Milthorpe): below gd0 the viscosity is
    held at its value at gd0, so mu is continuous there and d mu / d gd = 0 below. */
 #pragma once
 #include <petscsys.h>
@@ -65,6 +65,21 @@ static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, Pets
   }
   *mu  = pw + p->tau0 * p->m * f;
   *dmu = (gd >= p->gamma0 ? (p->n - 1.0) * pw / g : 0.0) + p->tau0 * p->m * p->m * df;
+}
+
+/* Herschel-Bulkley regularised after Bercovier & Engelman (1980, J. Comput. Phys. 36:313):
+   mu = k s^(n-1) + tau0 / s with s = sqrt(gd^2 + gd0^2). mu is a smooth function of gd^2, so the stress
+   mu(gd) D is a smooth function of the velocity gradient everywhere, D = 0 included: d mu / d gd = gd f(s)
+   vanishes linearly at gd = 0 and (d mu / d gd) (d gd / d G) = f(s) 2 D is smooth. The bi-viscosity cap
+   has a kink at gd = gd0 and Papanastasiou's tau0 (1 - e^(-m gd)) / gd a cone at D = 0 (its d mu / d gd
+   tends to -tau0 m^2 / 2 there), where Newton's linear model is wrong a step away. mu(0) is the cap's
+   value, and mu tends to the unregularised model as gd / gd0 grows (relative difference O((gd0/gd)^2)). */
+static inline void HbsphRheologyBercovierEngelman(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  const PetscReal s2 = gd * gd + p->gamma0 * p->gamma0, s = PetscSqrtReal(s2);
+  const PetscReal pw = p->n == 1.0 ? p->k : p->k * PetscPowReal(s, p->n - 1.0), yd = p->tau0 / s;
+  *mu                = pw + yd;
+  *dmu               = gd * ((p->n - 1.0) * pw - yd) / s2;
 }
 
 /* Yielded where the von Mises stress mu_eff gd exceeds the yield stress tau0 (always, without one). For

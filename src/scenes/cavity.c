@@ -313,7 +313,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Cavity(HbsphSim sim, HbsphScene *sc
   if (bn_set) {
     PetscCall(PetscOptionsHasName(NULL, NULL, "-hb_tau0", &tau0_set));
     PetscCheck(!tau0_set, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g and -hb_tau0 both set the yield stress: give one of them", (double)Bn);
-    PetscCheck(sim->tau_yield > 0.0 || Bn == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g needs a rheology with a yield stress (bingham, herschel_bulkley, papanastasiou); -rheology is %s", (double)Bn, sim->rheology_name);
+    PetscCheck(sim->tau_yield > 0.0 || Bn == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g needs a rheology with a yield stress (bingham, herschel_bulkley, papanastasiou, bercovier_engelman); -rheology is %s", (double)Bn, sim->rheology_name);
     sim->rheo.tau0 = Bn * sim->rheo.k * s->U / (PetscSqrtReal(2.0) * s->L);
     sim->tau_yield = sim->rheo.tau0;
   }

@@ -41,6 +41,14 @@ foreach(s newton jfnk picard)
     --lattice ${HBSPH_RUN_OUT}/lattice_ny11_C.csv 2e-3
     ARGS ${BENCH} -ny 11 -visc_solver ${s} FIXTURES_REQUIRED lattice11)
 endforeach()
+# The smooth regularisation of Bercovier & Engelman under the checks of the bi-viscosity cap above (the
+# exact profile, and the lattice model of the capped Herschel-Bulkley fluid within 2e-3 of max u): the two
+# viscosities differ by at most (gd0/gd)^2/2 relative where gd >> gd0 (2e-8 at the wall shear rate, ~5 1/s)
+# and otherwise only in the plug, whose speed the yielded fluid sets. Measured: ux differs from
+# run_hb_newton_ny11's by 7.2e-9 (u_max 0.45), err_l2_rel 0.426984 against 0.426991, steady at the same step.
+hbsph_run_test(run_bercovier_engelman_ny11 2 CHECKS --max err_l2_rel=0.45 --equal steady=true --equal status=\"ok\"
+  --lattice ${HBSPH_RUN_OUT}/lattice_ny11_C.csv 2e-3
+  ARGS ${BENCH} -ny 11 -visc_solver newton -rheology bercovier_engelman FIXTURES_REQUIRED lattice11)
 
 # Near the Bingham limit, gd0 = 1e-8 (plug viscosity tau0/gd0 = 5e7 against ~0.1 at the walls), 11 rows, 2
 # ranks: Picard and Newton run to steady state without a failed step. Both failed before (Picard: CG stopped
@@ -325,6 +333,20 @@ hbsph_run_test(cavity_steady_n25 2 CHECKS --equal steady=true --max reference_rm
   ARGS ${CAVITY} -cavity_n 25 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/ghia1982_re100.csv)
 hbsph_run_test(cavity_ghia_n16 2 CHECKS --max reference_rms=0.055 --min average_samples=50 --equal status=\"ok\"
   ARGS ${CAVITY} -cavity_n 16 -t_final 8 -cavity_average_from 6 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/ghia1982_re100.csv)
+# The Bingham cavity in the creeping-flow limit (inputs/cavity-bingham.opts), coarse: Bn = 10 at 12 x 12 with
+# gd0 = 0.1 (at this resolution the paper's particle shear rate sees no plug with a tighter gd0: 0 unyielded
+# at gd0 = 1e-2 and 1e-3, docs/RESULTS.md "Bingham cavity"), steady from windows of 0.05 s (5 viscous times
+# rho L^2 / mu) changing by less than 10% per second. Measured (1 and 2 ranks alike): steady at t = 0.25,
+# unyielded fraction 0.118, kinetic energy 8.35e-3, 2.00 Newton iterations per step. Run on without the
+# criterion the particles keep rearranging: over t = 0.3 .. 1.2 the unyielded fraction takes 0.076 .. 0.132
+# and the kinetic energy 8.34e-3 .. 9.78e-3. Bands: that range widened by two particles (2/144 = 0.014) for
+# the fraction, [0.06, 0.16], and by 5% for the energy, [7.9e-3, 1.03e-2]. Neighbouring Bingham numbers fall
+# outside (measured: Bn = 5 energy 1.16e-2, Bn = 14.1 energy 7.0e-3, Bn = 1 fraction 0.007, Bn = 20
+# fraction 0.167), so a wrong sqrt(2) in Bn's convention fails it.
+hbsph_run_test(cavity_bingham_n12 2 CHECKS --equal steady=true --equal status=\"ok\" --min unyielded_fraction=0.06 --max unyielded_fraction=0.16
+  --min kinetic_energy=7.9e-3 --max kinetic_energy=1.03e-2
+  ARGS -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 12 -hb_gamma0 0.1 -t_final 2
+  -steady_window 0.05 -steady_interval 10 -steady_tol 0.1 -steady_average 0.05)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
 hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
 hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)

@@ -1,6 +1,7 @@
 /* Unit tests of the generalised-Newtonian models, include/hbsph/rheology.h, against PHYSICS.md
    "Rheology": mu_eff = k gd^(n-1) + tau0/gd for gd >= gd0, held at its gd0 value below (bi-viscosity),
-   Newtonian / power law / Bingham as special cases, Papanastasiou tau0 (1 - exp(-m gd))/gd. */
+   Newtonian / power law / Bingham as special cases, Papanastasiou tau0 (1 - exp(-m gd))/gd, and
+   Bercovier-Engelman k s^(n-1) + tau0/s, s = sqrt(gd^2 + gd0^2). */
 #include "hbsph_check.h"
 #include <hbsph/rheology.h>
 
@@ -245,11 +246,51 @@ static void test_papanastasiou_series_switch(void **state)
   CHECK_REL(mu_of(HbsphRheologyPapanastasiou, &p, gl), mu_of(HbsphRheologyPapanastasiou, &p, gh), 1e-12);
 }
 
+static void test_bercovier_engelman(void **state)
+{
+  (void)state;
+  /* mu = k s^(n-1) + tau0 / s, s = sqrt(gd^2 + gd0^2) (Bercovier & Engelman 1980, include/hbsph/rheology.h),
+     on both parameter sets, at shear rates below, at and above gd0 and at 0. */
+  const HbsphRheologyParams sets[] = {bench, {2.3, 1.6, 0.8, 1e-2, 50.0}};
+  const double              all[]  = {0.0, 1e-9, 1e-4, 1e-3, 2e-3, 1e-2, 0.05, 1.0, 16.0, 250.0};
+  for (size_t k = 0; k < 2; k++) {
+    const HbsphRheologyParams *p = &sets[k];
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) {
+      const double gd = all[i], s = sqrt(gd * gd + p->gamma0 * p->gamma0);
+      /* closed form with pow() and sqrt(): 1e-13 relative (a few roundings) */
+      CHECK_REL(mu_of(HbsphRheologyBercovierEngelman, p, gd), p->k * pow(s, p->n - 1.0) + p->tau0 / s, 1e-13);
+      /* dmu/dgd against central differences with step d = 1e-5 max(gd, gd0): the model is smooth, so the
+         stencil may straddle gd0 (no kink), and at gd = 0 both sides give dmu = 0. Truncation d^2/6 times
+         the third derivative, ~ mu / s^3, gives ~2e-11 of mu/s; round-off eps mu / d ~ 1e-11 mu/s.
+         Tolerance 1e-6 |dmu| plus 1e-9 mu/s. */
+      const double d  = 1e-5 * (gd > p->gamma0 ? gd : p->gamma0);
+      const double fd = (mu_of(HbsphRheologyBercovierEngelman, p, gd + d) - mu_of(HbsphRheologyBercovierEngelman, p, gd - d)) / (2.0 * d);
+      const double dm = dmu_of(HbsphRheologyBercovierEngelman, p, gd);
+      CHECK_ABS(dm, fd, 1e-6 * fabs(dm) + 1e-9 * mu_of(HbsphRheologyBercovierEngelman, p, gd) / s);
+      /* the unregularised limit: well above gd0 the relative difference from Herschel-Bulkley is at most
+         max(1, |n - 1|) r^2 / 2, r = gd0/gd (first terms of (1 + r^2)^(-1/2) and (1 + r^2)^((n-1)/2)) */
+      if (gd >= 10.0 * p->gamma0) {
+        const double r = p->gamma0 / gd, mh = mu_of(HbsphRheologyHerschelBulkley, p, gd);
+        assert_true(fabs(mu_of(HbsphRheologyBercovierEngelman, p, gd) / mh - 1.0) <= 0.5 * fmax(1.0, fabs(p->n - 1.0)) * r * r);
+      }
+    }
+    /* gd = 0: the bi-viscosity cap's value and a zero derivative; (d mu/d gd)/gd tends to the finite
+       ((n - 1) k gd0^(n-1) - tau0 / gd0) / gd0^2, so the stress mu(gd) D is smooth at D = 0 (what Newton's
+       linearisation needs; Papanastasiou's d mu/d gd tends to -tau0 m^2/2 there). At gd = 1e-9 gd0 the
+       quotient differs from its limit by O(1e-18) relative: tolerance 1e-12. */
+    CHECK_REL(mu_of(HbsphRheologyBercovierEngelman, p, 0.0), mu_of(HbsphRheologyHerschelBulkley, p, 0.0), 1e-14);
+    assert_true(dmu_of(HbsphRheologyBercovierEngelman, p, 0.0) == 0.0);
+    const double e = p->gamma0, g = 1e-9 * e;
+    CHECK_REL(dmu_of(HbsphRheologyBercovierEngelman, p, g) / g, ((p->n - 1.0) * p->k * pow(e, p->n - 1.0) - p->tau0 / e) / (e * e), 1e-12);
+  }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_closed_forms),     cmocka_unit_test(test_derivative_fd), cmocka_unit_test(test_continuity_at_gd0),    cmocka_unit_test(test_cap_below_gd0),
       cmocka_unit_test(test_mu_max_benchmark), cmocka_unit_test(test_special_cases), cmocka_unit_test(test_papanastasiou_limits), cmocka_unit_test(test_papanastasiou_series_switch),
+      cmocka_unit_test(test_bercovier_engelman),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
