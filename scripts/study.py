@@ -1042,8 +1042,8 @@ def main(argv=None):
     ap.add_argument("--mpiexec", default=shutil.which("mpiexec") or "mpiexec")
     ap.add_argument("--mpiflags", default=os.environ.get("HBSPH_MPIEXEC_FLAGS", "--allow-run-as-root --oversubscribe"))
     ap.add_argument("--ranks", type=int, default=2)
-    ap.add_argument("--cavity-mode", choices=["smoke", "coarse", "full"], default=None,
-                    help="the cavity study's set of runs (default --mode; coarse: the Bingham series at N = 12)")
+    ap.add_argument("--cavity-mode", choices=["smoke", "coarse", "medium", "full"], default=None,
+                    help="the cavity study's set of runs (default --mode; coarse, medium: the Bingham series at N = 12, 25)")
     ap.add_argument("--out", default=None, help="results folder (default results/<mode>)")
     ap.add_argument("--studies", nargs="+", default=["convergence", "workprec", "stiff", "yield", "cavity", "incline", "dambreak", "slump"],
                     choices=["convergence", "workprec", "stiff", "yield", "cavity", "incline", "dambreak", "slump"],

@@ -360,6 +360,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(HbsphSummaryAddReal(S, "pc_setups_per_step", w * work.pc_setups));
     PetscCall(HbsphSummaryAddInt(S, "continuation_stages", work.continuation_stages));
     PetscCall(HbsphSummaryAddInt(S, "smoother_switches", work.smoother_switches));
+    PetscCall(HbsphSummaryAddInt(S, "picard_fallbacks", work.picard_fallbacks));
     PetscCall(HbsphSummaryAddReal(S, "residual_seconds_per_step", w * work.t_residual));
     PetscCall(HbsphSummaryAddReal(S, "assembly_seconds_per_step", w * work.t_assembly));
     PetscCall(HbsphSummaryAddReal(S, "pc_setup_seconds_per_step", w * work.t_pc_setup));

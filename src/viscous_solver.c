@@ -37,6 +37,7 @@ struct _n_HbsphViscousSolver {
   Vec                   U0;         /* the initial guess of the step */
   PetscBool             continuation;
   PetscReal             cont_gamma0, cont_factor;
+  PetscInt              picard_fallback; /* Picard iterations after a failed Newton solve (0: none) */
   /* reuse of the scalar preconditioner across time steps */
   PetscInt  pc_max_age;     /* steps a scalar preconditioner is kept (0: rebuilt whenever SNES asks) */
   PetscReal pc_rebuild_its; /* ... while the linear solves take at most this many iterations on average */
@@ -492,6 +493,11 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   v->cont_factor = 10.0;
   PetscCall(PetscOptionsReal("-visc_continuation_factor", "Ratio of the regularisation shear rates of consecutive continuation stages", "", v->cont_factor, &v->cont_factor, NULL));
   PetscCheck(v->cont_factor > 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_continuation_factor %g is out of range: allowed > 1", (double)v->cont_factor);
+  /* Picard after a failed Newton solve: only where the Jacobian is not already the Picard matrix */
+  v->picard_fallback = v->jtype != HBSPH_VISC_JACOBIAN_PICARD ? 1000 : 0;
+  PetscCall(PetscOptionsInt("-visc_picard_fallback", "With the exact Jacobian (newton preset): after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
+  PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
+  PetscCheck(v->picard_fallback == 0 || v->jtype != HBSPH_VISC_JACOBIAN_PICARD, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs the exact Jacobian (-visc_solver newton, -visc_jacobian exact or assembled): allowed 0 here", v->picard_fallback);
   PetscOptionsEnd();
   PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype != HBSPH_VISC_JACOBIAN_PICARD), &v->jac));
   PetscCall(SNESCreate(sim->comm, &v->snes));
@@ -677,6 +683,45 @@ static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *co
   PetscFunctionReturn(0);
 }
 
+/* Picard fall-back (-visc_picard_fallback): after Newton with the exact Jacobian and its continuation have
+   failed, Picard iterations (the Picard matrix as the Jacobian, full steps) from the initial guess. Newton
+   can stall in a local minimum of ||F|| that is not a root: the viscous operator with particle viscosities
+   is not the gradient of a convex dissipation, and at a yield event (a layer at the plug's edge yielding in
+   one step) the root lies far from the old state. Picard's iteration does not descend ||F|| and goes there
+   (docs/RESULTS.md "Bingham cavity": 482 iterations where Newton stalled). The SNES's Jacobian, line search
+   and iteration limit are restored afterwards. */
+static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *converged)
+{
+  SNESLineSearch     ls;
+  SNESLineSearchType lstype;
+  char               lsname[64];
+  PetscReal          atol, rtol, stol;
+  PetscInt           maxit, maxf;
+  Mat                A;
+
+  PetscFunctionBeginUser;
+  *converged = PETSC_FALSE;
+  if (!vs->picard_fallback) PetscFunctionReturn(0);
+  PetscCall(PetscInfo(vs->snes, "Viscous solve failed; Picard fall-back, at most %" PetscInt_FMT " iterations\n", vs->picard_fallback));
+  PetscCall(HbsphViscousJacobianGetPicard(vs->jac, NULL, &A));
+  PetscCall(SNESGetLineSearch(vs->snes, &ls));
+  PetscCall(SNESLineSearchGetType(ls, &lstype));
+  PetscCall(PetscStrncpy(lsname, lstype, sizeof(lsname))); /* the type's name goes with the old type */
+  PetscCall(SNESGetTolerances(vs->snes, &atol, &rtol, &stol, &maxit, &maxf));
+  PetscCall(SNESSetJacobian(vs->snes, A, A, FormJacobian, vs));
+  PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+  PetscCall(SNESSetTolerances(vs->snes, atol, rtol, stol, vs->picard_fallback, PetscMax(maxf, 10 * vs->picard_fallback)));
+  PetscCall(VecCopy(vs->U0, vs->U));
+  vs->loaded = PETSC_FALSE;
+  PetscCall(SolveOnce(vs, converged));
+  vs->work.picard_fallbacks++;
+  PetscCall(SNESSetJacobian(vs->snes, vs->J, A, FormJacobian, vs));
+  PetscCall(SNESLineSearchSetType(ls, lsname));
+  PetscCall(SNESLineSearchSetFromOptions(ls)); /* a new type starts from its defaults: the user's -snes_linesearch_ options again */
+  PetscCall(SNESSetTolerances(vs->snes, atol, rtol, stol, maxit, maxf));
+  PetscFunctionReturn(0);
+}
+
 /* Solve for u^{n+1} from u* (in P->u, its shear rate and viscosity current); the result goes to P->u. */
 PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converged)
 {
@@ -697,6 +742,7 @@ PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converg
     PetscCall(SolveOnce(vs, converged));
   }
   if (!*converged) PetscCall(SolveWithContinuation(vs, converged));
+  if (!*converged) PetscCall(SolveWithPicardFallback(vs, converged));
   if (*converged) {
     const PetscScalar *x;
     PetscCall(VecGetArrayRead(vs->U, &x));

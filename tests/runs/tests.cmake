@@ -347,6 +347,16 @@ hbsph_run_test(cavity_bingham_n12 2 CHECKS --equal steady=true --equal status=\"
   --min kinetic_energy=7.9e-3 --max kinetic_energy=1.03e-2
   ARGS -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 12 -hb_gamma0 0.1 -t_final 2
   -steady_window 0.05 -steady_interval 10 -steady_tol 0.1 -steady_average 0.05)
+# The Picard fall-back of the Newton preset (-visc_picard_fallback, default 1000 iterations): the Bingham
+# cavity at 16 x 16, Bn = 10, gd0 = 1e-3, 700 steps. Measured without it: Newton fails at steps 510, 682,
+# 683, 697 (continuation does not apply: gd0 is already -visc_continuation_gamma0), 709 solves for 700
+# steps, dt cut to 3.7e-6; with it: 2 fall-backs, 700 solves (no step cut), dt 8.2e-5. The pair asserts
+# both that Newton fails in this run and that the fall-back removes every cut.
+set(CAVB16 -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 16 -max_steps 700)
+hbsph_run_test(cavity_bingham_newton_cuts 2 CHECKS --equal status=\"ok\" --min solves=701 --equal picard_fallbacks=0 ARGS ${CAVB16} -visc_picard_fallback 0)
+hbsph_run_test(cavity_bingham_picard_fallback 2 CHECKS --equal status=\"ok\" --equal solves=700 --min picard_fallbacks=1 ARGS ${CAVB16})
+hbsph_run_test(bad_picard_fallback 2 CHECKS "--fail=-visc_picard_fallback -1: allowed >= 0" ARGS ${BENCH} -visc_picard_fallback -1)
+hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs the exact Jacobian" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
 hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
 hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)
