@@ -326,6 +326,10 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
     PetscCall(KSPSetType(ksp, HbsphViscousOperatorSymmetric(sim) ? KSPCG : KSPGMRES));
+    /* Picard converges linearly, the slower the nearer the Bingham limit: at -ny 21, gd0 = 1e-8 it takes 39
+       iterations per step on average, and the 100 of the other presets stopped the first solve and, after
+       it, the continuation's last stages (94 iterations at gd0 = 1e-7); 1000 as the fixed points */
+    PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
     break;
   case HBSPH_VISC_SOLVER_NEWTON:
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
