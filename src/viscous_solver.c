@@ -497,11 +497,15 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   v->cont_factor = 10.0;
   PetscCall(PetscOptionsReal("-visc_continuation_factor", "Ratio of the regularisation shear rates of consecutive continuation stages", "", v->cont_factor, &v->cont_factor, NULL));
   PetscCheck(v->cont_factor > 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_continuation_factor %g is out of range: allowed > 1", (double)v->cont_factor);
-  /* Picard after a failed Newton solve: only where the Jacobian is not already the Picard matrix */
-  v->picard_fallback = v->jtype != HBSPH_VISC_JACOBIAN_PICARD ? 1000 : 0;
-  PetscCall(PetscOptionsInt("-visc_picard_fallback", "With the exact Jacobian (newton preset): after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
-  PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
-  PetscCheck(v->picard_fallback == 0 || v->jtype != HBSPH_VISC_JACOBIAN_PICARD, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs the exact Jacobian (-visc_solver newton, -visc_jacobian exact or assembled): allowed 0 here", v->picard_fallback);
+  /* Picard after a failed Newton solve: the newton preset with the exact Jacobian only (the other presets'
+     outer Jacobian is the Picard matrix, a matrix-free operator, or unused) */
+  {
+    const PetscBool newton_exact = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON && v->jtype != HBSPH_VISC_JACOBIAN_PICARD);
+    v->picard_fallback           = newton_exact ? 1000 : 0;
+    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton and the exact Jacobian: after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
+    PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
+    PetscCheck(v->picard_fallback == 0 || newton_exact, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton with the exact Jacobian (-visc_jacobian exact or assembled): allowed 0 here", v->picard_fallback);
+  }
   PetscOptionsEnd();
   PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype != HBSPH_VISC_JACOBIAN_PICARD), &v->jac));
   PetscCall(SNESCreate(sim->comm, &v->snes));
@@ -701,7 +705,7 @@ static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *
   char               lsname[64];
   PetscReal          atol, rtol, stol;
   PetscInt           maxit, maxf;
-  Mat                A;
+  Mat                A, Amat; /* Amat: the operator the SNES uses (the exact Jacobian, or -snes_mf_operator's) */
 
   PetscFunctionBeginUser;
   *converged = PETSC_FALSE;
@@ -712,14 +716,17 @@ static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *
   PetscCall(SNESLineSearchGetType(ls, &lstype));
   PetscCall(PetscStrncpy(lsname, lstype, sizeof(lsname))); /* the type's name goes with the old type */
   PetscCall(SNESGetTolerances(vs->snes, &atol, &rtol, &stol, &maxit, &maxf));
+  PetscCall(SNESGetJacobian(vs->snes, &Amat, NULL, NULL, NULL));
+  PetscCall(PetscObjectReference((PetscObject)Amat));
   PetscCall(SNESSetJacobian(vs->snes, A, A, FormJacobian, vs));
   PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
-  PetscCall(SNESSetTolerances(vs->snes, atol, rtol, stol, vs->picard_fallback, PetscMax(maxf, 10 * vs->picard_fallback)));
+  PetscCall(SNESSetTolerances(vs->snes, atol, rtol, stol, vs->picard_fallback, maxf < 0 ? maxf : PetscMax(maxf, 10 * vs->picard_fallback)));
   PetscCall(VecCopy(vs->U0, vs->U));
   vs->loaded = PETSC_FALSE;
   PetscCall(SolveOnce(vs, converged));
   vs->work.picard_fallbacks++;
-  PetscCall(SNESSetJacobian(vs->snes, vs->J, A, FormJacobian, vs));
+  PetscCall(SNESSetJacobian(vs->snes, Amat, A, FormJacobian, vs));
+  PetscCall(MatDestroy(&Amat));
   PetscCall(SNESLineSearchSetType(ls, lsname));
   PetscCall(SNESLineSearchSetFromOptions(ls)); /* a new type starts from its defaults: the user's -snes_linesearch_ options again */
   PetscCall(SNESSetTolerances(vs->snes, atol, rtol, stol, maxit, maxf));

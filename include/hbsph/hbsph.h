@@ -59,7 +59,7 @@ typedef struct {
   PetscInt64     ksp_its;    /* Krylov iterations */
   PetscInt64     continuation_stages; /* solves of the continuation in the regularisation (-visc_continuation) */
   PetscInt64     smoother_switches;   /* switches of the scalar AMG to SOR smoothing after a failed linear solve (0 or 1) */
-  PetscInt64     picard_fallbacks;    /* failed Newton solves solved again by Picard iterations (-visc_picard_fallback) */
+  PetscInt64     picard_fallbacks;    /* Picard fall-backs after a failed Newton solve (-visc_picard_fallback), the failed ones included */
   PetscLogDouble t_residual, t_assembly, t_pc_setup, t_ksp, t_solve;
 } HbsphViscousWork;
 

@@ -73,7 +73,10 @@ static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, Pets
    vanishes linearly at gd = 0 and (d mu / d gd) (d gd / d G) = f(s) 2 D is smooth. The bi-viscosity cap
    has a kink at gd = gd0 and Papanastasiou's tau0 (1 - e^(-m gd)) / gd a cone at D = 0 (its d mu / d gd
    tends to -tau0 m^2 / 2 there), where Newton's linear model is wrong a step away. mu(0) is the cap's
-   value, and mu tends to the unregularised model as gd / gd0 grows (relative difference O((gd0/gd)^2)). */
+   value, and mu tends to the unregularised model as gd / gd0 grows (relative difference O((gd0/gd)^2)).
+   Its stress mu gd reaches tau0 only asymptotically, so the yield test below (mu gd > tau0) puts its
+   threshold near (tau0 gd0^2 / (2 k))^(1/3) for n = 1, not at gd0: its unyielded fractions are not
+   comparable with the cap's. */
 static inline void HbsphRheologyBercovierEngelman(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal s2 = gd * gd + p->gamma0 * p->gamma0, s = PetscSqrtReal(s2);

@@ -41,7 +41,8 @@ foreach(s newton jfnk picard)
     --lattice ${HBSPH_RUN_OUT}/lattice_ny11_C.csv 2e-3
     ARGS ${BENCH} -ny 11 -visc_solver ${s} FIXTURES_REQUIRED lattice11)
 endforeach()
-# The smooth regularisation of Bercovier & Engelman under the checks of the bi-viscosity cap above (the
+# The smooth regularisation of Bercovier & Engelman in the solver (its formula and derivative are
+# unit_test_rheology's), under the checks of the bi-viscosity cap above (the
 # exact profile, and the lattice model of the capped Herschel-Bulkley fluid within 2e-3 of max u): the two
 # viscosities differ by at most (gd0/gd)^2/2 relative where gd >> gd0 (2e-8 at the wall shear rate, ~5 1/s)
 # and otherwise only in the plug, whose speed the yielded fluid sets. Measured: ux differs from
@@ -336,27 +337,26 @@ hbsph_run_test(cavity_ghia_n16 2 CHECKS --max reference_rms=0.055 --min average_
 # The Bingham cavity in the creeping-flow limit (inputs/cavity-bingham.opts), coarse: Bn = 10 at 12 x 12 with
 # gd0 = 0.1 (at this resolution the paper's particle shear rate sees no plug with a tighter gd0: 0 unyielded
 # at gd0 = 1e-2 and 1e-3, docs/RESULTS.md "Bingham cavity"), steady from windows of 0.05 s (5 viscous times
-# rho L^2 / mu) changing by less than 10% per second. Measured (1 and 2 ranks alike): steady at t = 0.25,
-# unyielded fraction 0.118, kinetic energy 8.35e-3, 2.00 Newton iterations per step. Run on without the
-# criterion the particles keep rearranging: over t = 0.3 .. 1.2 the unyielded fraction takes 0.076 .. 0.132
-# and the kinetic energy 8.34e-3 .. 9.78e-3. Bands: that range widened by two particles (2/144 = 0.014) for
-# the fraction, [0.06, 0.16], and by 5% for the energy, [7.9e-3, 1.03e-2]. Neighbouring Bingham numbers fall
-# outside (measured: Bn = 5 energy 1.16e-2, Bn = 14.1 energy 7.0e-3, Bn = 1 fraction 0.007, Bn = 20
-# fraction 0.167), so a wrong sqrt(2) in Bn's convention fails it.
+# rho L^2 / mu) changing by less than 10% per second. Measured, 1 and 2 ranks bitwise alike: steady at
+# t = 0.25, unyielded fraction 0.118, kinetic energy 8.35e-3, 2.00 Newton iterations per step. Run on
+# without the criterion the particles keep rearranging: over t = 0.3 .. 1.2 the fraction takes 0.076 ..
+# 0.132 and the energy 8.34e-3 .. 9.78e-3. Bands: the fraction's range widened by two particles
+# (2/144 = 0.014), [0.06, 0.16]; the energy within 8% of the measured 8.35e-3, [7.7e-3, 9.0e-3], which
+# excludes the Bingham number off by sqrt(2) either way (measured: Bn = 7.07 energy 9.94e-3, fraction
+# 0.097; Bn = 14.1 energy 7.02e-3, fraction 0.146).
 hbsph_run_test(cavity_bingham_n12 2 CHECKS --equal steady=true --equal status=\"ok\" --min unyielded_fraction=0.06 --max unyielded_fraction=0.16
-  --min kinetic_energy=7.9e-3 --max kinetic_energy=1.03e-2
+  --min kinetic_energy=7.7e-3 --max kinetic_energy=9.0e-3
   ARGS -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 12 -hb_gamma0 0.1 -t_final 2
   -steady_window 0.05 -steady_interval 10 -steady_tol 0.1 -steady_average 0.05)
 # The Picard fall-back of the Newton preset (-visc_picard_fallback, default 1000 iterations): the Bingham
-# cavity at 16 x 16, Bn = 10, gd0 = 1e-3, 700 steps. Measured without it: Newton fails at steps 510, 682,
-# 683, 697 (continuation does not apply: gd0 is already -visc_continuation_gamma0), 709 solves for 700
-# steps, dt cut to 3.7e-6; with it: 2 fall-backs, 700 solves (no step cut), dt 8.2e-5. The pair asserts
-# both that Newton fails in this run and that the fall-back removes every cut.
+# cavity at 16 x 16, Bn = 10, gd0 = 1e-3, 700 steps. Measured without it (-visc_picard_fallback 0): Newton
+# fails at steps 510, 682, 683, 697 (continuation does not apply: gd0 is already -visc_continuation_gamma0),
+# 709 solves for 700 steps, dt cut to 3.7e-6; with it: 2 fall-backs (so Newton failed twice), 700 solves
+# (no step cut), dt 8.2e-5.
 set(CAVB16 -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 16 -max_steps 700)
-hbsph_run_test(cavity_bingham_newton_cuts 2 CHECKS --equal status=\"ok\" --min solves=701 --equal picard_fallbacks=0 ARGS ${CAVB16} -visc_picard_fallback 0)
 hbsph_run_test(cavity_bingham_picard_fallback 2 CHECKS --equal status=\"ok\" --equal solves=700 --min picard_fallbacks=1 ARGS ${CAVB16})
 hbsph_run_test(bad_picard_fallback 2 CHECKS "--fail=-visc_picard_fallback -1: allowed >= 0" ARGS ${BENCH} -visc_picard_fallback -1)
-hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs the exact Jacobian" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
+hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs -visc_solver newton with the exact Jacobian" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
 hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
 hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)
