@@ -206,6 +206,12 @@ hbsph_restart_test(restart_ny41_step17 CHECK --steps 40 --at 17 ARGS -ny 41)
 hbsph_restart_test(restart_ny11_picard_step21 CHECK --steps 50 --at 21 ARGS -ny 11 -visc_solver picard)
 hbsph_restart_test(restart_ny21_morris_step33 CHECK --steps 80 --at 33 ARGS -ny 21 -wall_velocity morris -visc_mean harmonic)
 hbsph_restart_test(restart_ny21_explicit_step61 CHECK --steps 100 --at 61 ARGS -ny 21 -viscous_scheme explicit)
+# ... and through the Newton preset's Picard fall-backs: the Bingham cavity at 16 x 16 (cavity_bingham_picard_fallback's
+# case, fall-backs at steps 510 and 682), checkpoint at step 600, restart to 700 (the continued run makes
+# the fall-back of step 682: picard_fallbacks 1 in each part): bitwise.
+add_test(NAME restart_cavity_fallback_step600 COMMAND ${HBSPH_RESTART} --out ${HBSPH_RUN_OUT}/restart_cavity_fallback_step600 --steps 700 --at 600
+  -- -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 16)
+set_tests_properties(restart_cavity_fallback_step600 PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
 hbsph_restart_test(restart_3d_step9 CHECK --steps 20 --at 9 ARGS -ny 11 -dim 3 -lx 0.3)
 # ... a chain: restarted from a checkpoint that a restarted run wrote (the solver's state travels on).
 add_test(NAME restart_chain COMMAND ${CMAKE_COMMAND} -E env bash -c "set -e; B='${MPIEXEC_EXECUTABLE} ${HBSPH_MPIFLAGS} -n 2 $<TARGET_FILE:hbsph> -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -ny 21 -progress_interval 0'; D=${HBSPH_RUN_OUT}/restart_chain; rm -rf $D; $B -max_steps 90 -output_dir $D/straight >/dev/null; $B -max_steps 30 -checkpoint_interval 30 -output_dir $D/chain >/dev/null; $B -max_steps 60 -checkpoint_interval 30 -restart $D/chain/checkpoint_00000030.h5 -output_dir $D/chain >/dev/null; $B -max_steps 90 -restart $D/chain/checkpoint_00000060.h5 -output_dir $D/chain >/dev/null; cmp $D/straight/profile.csv $D/chain/profile.csv && echo 'passed: 0-30, 30-60, 60-90 equals 0-90 byte for byte'")
