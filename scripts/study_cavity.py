@@ -30,13 +30,11 @@ MODES = {
     "coarse": dict(newtonian_n=[], newtonian_extra=[], bingham_n=12, bingham_gamma0=1e-1, bn=[0, 1, 10, 100, 1000],
                    bingham_extra=["-t_final", "2", "-steady_window", "0.05", "-steady_interval", "10", "-steady_tol", "0.1", "-steady_average", "0.05"],
                    reg_bn=10, reg_gamma0=[1e-1, 1e-2, 1e-3], explicit_bn=[100, 1000], explicit_steps=200, timeout=1800.0),
-    # the same at N = 25 (the Newton preset's Picard fall-back lets gd0 = 1e-3 run through)
-    "medium": dict(newtonian_n=[], newtonian_extra=[], bingham_n=25, bingham_gamma0=1e-1, bn=[0, 1, 10, 100, 1000],
-                   bingham_extra=["-t_final", "2", "-steady_window", "0.05", "-steady_interval", "10", "-steady_tol", "0.1", "-steady_average", "0.05"],
-                   reg_bn=10, reg_gamma0=[1e-1, 1e-2, 1e-3], explicit_bn=[100, 1000], explicit_steps=200, timeout=3600.0),
     "full": dict(newtonian_n=[25, 50, 100], newtonian_extra=[], bingham_n=50, bn=[0, 1, 10, 100, 1000], bingham_extra=[],
                  reg_bn=100, reg_gamma0=[1e-1, 1e-2, 1e-3, 1e-4], explicit_bn=[100, 1000], explicit_steps=200, timeout=7200.0),
 }
+# the coarse series at N = 25 (the Newton preset's Picard fall-back lets gd0 = 1e-3 run through)
+MODES["medium"] = dict(MODES["coarse"], bingham_n=25, timeout=3600.0)
 
 
 def cavity_mode(a):

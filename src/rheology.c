@@ -9,16 +9,25 @@
 
 PetscFunctionList HbsphRheologyList = NULL;
 
+/* The registered models (include/hbsph/rheology.h): adding one is its function there and one line here. */
+#define HBSPH_RHEOLOGY_LIST(X) \
+  X("herschel_bulkley", HbsphRheologyHerschelBulkley) \
+  X("bingham", HbsphRheologyBingham) \
+  X("power_law", HbsphRheologyPowerLaw) \
+  X("newtonian", HbsphRheologyNewtonian) \
+  X("papanastasiou", HbsphRheologyPapanastasiou) \
+  X("bercovier_engelman", HbsphRheologyBercovierEngelman)
+
+/* their names, "herschel_bulkley, bingham, ...", for messages (the list's ", " before the first skipped) */
+#define HBSPH_RHEOLOGY_NAME(name, fn) ", " name
+const char *const HbsphRheologyNames = HBSPH_RHEOLOGY_LIST(HBSPH_RHEOLOGY_NAME) + 2;
+
 PetscErrorCode HbsphRheologyRegisterAll(void)
 {
   PetscFunctionBeginUser;
   if (HbsphRheologyList) PetscFunctionReturn(0);
-  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "herschel_bulkley", HbsphRheologyHerschelBulkley));
-  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "bingham", HbsphRheologyBingham));
-  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "power_law", HbsphRheologyPowerLaw));
-  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "newtonian", HbsphRheologyNewtonian));
-  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "papanastasiou", HbsphRheologyPapanastasiou));
-  PetscCall(PetscFunctionListAdd(&HbsphRheologyList, "bercovier_engelman", HbsphRheologyBercovierEngelman));
+#define HBSPH_RHEOLOGY_REGISTER(name, fn) PetscCall(PetscFunctionListAdd(&HbsphRheologyList, name, fn));
+  HBSPH_RHEOLOGY_LIST(HBSPH_RHEOLOGY_REGISTER)
   PetscFunctionReturn(0);
 }
 

@@ -58,7 +58,7 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscStrncpy(sim->rheology_name, "herschel_bulkley", sizeof(sim->rheology_name)));
   PetscCall(PetscOptionsFList("-rheology", "Rheology model", "", HbsphRheologyList, sim->rheology_name, sim->rheology_name, sizeof(sim->rheology_name), NULL));
   PetscCall(PetscFunctionListFind(HbsphRheologyList, sim->rheology_name, &sim->mu_fn));
-  PetscCheck(sim->mu_fn, sim->comm, PETSC_ERR_USER_INPUT, "-rheology %s is unknown: allowed herschel_bulkley, bingham, power_law, newtonian, papanastasiou, bercovier_engelman", sim->rheology_name);
+  PetscCheck(sim->mu_fn, sim->comm, PETSC_ERR_USER_INPUT, "-rheology %s is unknown: allowed %s", sim->rheology_name, HbsphRheologyNames);
   sim->rheo.k = 0.5;
   PetscCall(PetscOptionsReal("-hb_k", "Consistency k (Pa s^n); the viscosity of a Newtonian fluid", "", sim->rheo.k, &sim->rheo.k, NULL));
   CHECK_POSITIVE("-hb_k", sim->rheo.k);

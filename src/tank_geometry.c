@@ -151,14 +151,7 @@ PetscErrorCode HbsphTankSceneSetUp(HbsphSim sim, HbsphScene *scene)
   scene->fluid_inside     = TankSceneFluidInside;
   scene->gravity          = PETSC_TRUE;
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) scene->periodic[k] = PETSC_FALSE;
-  sim->terms.continuity   = PETSC_TRUE;
-  sim->terms.delta_sph    = PETSC_TRUE;
-  sim->terms.pressure     = PETSC_TRUE;
-  sim->terms.body_force   = PETSC_TRUE;
-  sim->terms.viscosity    = PETSC_TRUE;
-  sim->terms.walls        = PETSC_TRUE;
-  sim->terms.free_surface = PETSC_TRUE;
-  sim->terms.shifting     = PETSC_TRUE;
+  sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .body_force = PETSC_TRUE, .viscosity = PETSC_TRUE, .walls = PETSC_TRUE, .shifting = PETSC_TRUE, .free_surface = PETSC_TRUE};
   /* no steady state to wait for: the tank is at rest (the criterion would measure noise), the dam break a
      transient, the slump ends at rest (-ke_stop) */
   PetscCall(PetscOptionsHasName(NULL, NULL, "-steady_tol", &set));

@@ -299,37 +299,36 @@ static PetscErrorCode SetComponentPC(HbsphViscousSolver vs, KSP ksp)
    overrides them. */
 static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
 {
-  HbsphSim       sim = vs->sim;
-  SNESLineSearch ls;
-  KSP            ksp;
+  HbsphSim        sim    = vs->sim;
+  const PetscBool linear = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_FIXEDPOINT || sim->visc_preset == HBSPH_VISC_SOLVER_JACOBI || sim->visc_preset == HBSPH_VISC_SOLVER_PICARD);
+  SNESLineSearch  ls;
+  KSP             ksp;
 
   PetscFunctionBeginUser;
   PetscCall(SNESGetLineSearch(vs->snes, &ls));
   PetscCall(SNESGetKSP(vs->snes, &ksp));
-  /* rtol 1e-5: at -ny 21 the error at t = 0.3 equals that of rtol 1e-8 to five digits, in half the time */
-  PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-5, 1e-12, 100, 100000));
+  /* rtol 1e-5: at -ny 21 the error at t = 0.3 equals that of rtol 1e-8 to five digits, in half the time.
+     Iterations: 100 for the Newton-type presets; 1000 for those that converge linearly (the fixed points and
+     Picard), the slower the nearer the Bingham limit: at -ny 21, gd0 = 1e-8 Picard takes 39 iterations per
+     step on average, and 100 stopped its first solve and, after it, the continuation's last stages (94
+     iterations at gd0 = 1e-7). */
+  PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-5, 1e-12, linear ? 1000 : 100, 100000));
   if (sim->visc_preset != HBSPH_VISC_SOLVER_FIXEDPOINT) PetscCall(SetComponentPC(vs, ksp));
   switch (sim->visc_preset) {
   case HBSPH_VISC_SOLVER_FIXEDPOINT:
     PetscCall(SNESSetType(vs->snes, SNESNRICHARDSON));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
     PetscCall(SNESLineSearchSetDamping(ls, 1.0));
-    PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
     break;
   case HBSPH_VISC_SOLVER_JACOBI:
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
     PetscCall(KSPSetType(ksp, KSPPREONLY));
-    PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
     break;
   case HBSPH_VISC_SOLVER_PICARD:
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
     PetscCall(KSPSetType(ksp, HbsphViscousOperatorSymmetric(sim) ? KSPCG : KSPGMRES));
-    /* Picard converges linearly, the slower the nearer the Bingham limit: at -ny 21, gd0 = 1e-8 it takes 39
-       iterations per step on average, and the 100 of the other presets stopped the first solve and, after
-       it, the continuation's last stages (94 iterations at gd0 = 1e-7); 1000 as the fixed points */
-    PetscCall(SNESSetTolerances(vs->snes, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, 1000, 100000));
     break;
   case HBSPH_VISC_SOLVER_NEWTON:
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));

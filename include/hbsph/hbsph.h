@@ -32,7 +32,8 @@ extern const char *const HbsphViscOperators[];
 typedef enum { HBSPH_OPERATORS_PAPER, HBSPH_OPERATORS_ACCURATE } HbsphOperatorSet;
 extern const char *const HbsphOperatorSets[];
 
-/* The terms a scene needs; the time loop computes only those. */
+/* The terms a scene needs; the time loop computes only those. A scene sets them whole, naming those it
+   needs in a compound literal (the others are off). */
 typedef struct {
   PetscBool continuity;   /* D rho / Dt from the velocity divergence */
   PetscBool delta_sph;    /* the diffusive term of delta-SPH (needs the renormalised density gradient) */
@@ -232,6 +233,7 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer);
 PetscErrorCode HbsphRheologyRegisterAll(void);
 PetscErrorCode HbsphRheologyFinalizePackage(void);
 extern PetscFunctionList HbsphRheologyList;
+extern const char *const HbsphRheologyNames; /* "herschel_bulkley, bingham, ...": the registered models */
 PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal *G);
 /* eos_wall.c */
 PetscErrorCode HbsphComputePressure(HbsphSim sim);

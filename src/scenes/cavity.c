@@ -313,7 +313,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Cavity(HbsphSim sim, HbsphScene *sc
   if (bn_set) {
     PetscCall(PetscOptionsHasName(NULL, NULL, "-hb_tau0", &tau0_set));
     PetscCheck(!tau0_set, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g and -hb_tau0 both set the yield stress: give one of them", (double)Bn);
-    PetscCheck(sim->tau_yield > 0.0 || Bn == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g needs a rheology with a yield stress (bingham, herschel_bulkley, papanastasiou, bercovier_engelman); -rheology is %s", (double)Bn, sim->rheology_name);
+    PetscCheck(sim->tau_yield > 0.0 || Bn == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-cavity_bn %g needs a rheology with a yield stress (any but newtonian and power_law); -rheology is %s", (double)Bn, sim->rheology_name);
     sim->rheo.tau0 = Bn * sim->rheo.k * s->U / (PetscSqrtReal(2.0) * s->L);
     sim->tau_yield = sim->rheo.tau0;
   }
@@ -343,16 +343,10 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Cavity(HbsphSim sim, HbsphScene *sc
   if (s->nref) scene->error = Error;
 
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;
-  sim->terms.continuity   = PETSC_TRUE;
-  sim->terms.delta_sph    = PETSC_TRUE;
-  sim->terms.pressure     = PETSC_TRUE;
-  sim->terms.body_force   = PETSC_FALSE;
-  sim->terms.viscosity    = PETSC_TRUE;
-  sim->terms.walls        = PETSC_TRUE;
-  sim->terms.free_surface = PETSC_FALSE;
-  /* No particle shifting by default: with the background pressure of inputs/cavity.opts the circulating
-     particles stay ordered, and shifting (-shifting) measured no better against Ghia at N = 25 (RMS 0.034
-     against 0.025 at t = 20; it also kept the RMS velocity from settling to the steady criterion). */
-  sim->terms.shifting     = PETSC_FALSE;
+  /* No body force, no free surface. No particle shifting by default: with the background pressure of
+     inputs/cavity.opts the circulating particles stay ordered, and shifting (-shifting) measured no better
+     against Ghia at N = 25 (RMS 0.034 against 0.025 at t = 20; it also kept the RMS velocity from settling
+     to the steady criterion). */
+  sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .viscosity = PETSC_TRUE, .walls = PETSC_TRUE};
   PetscFunctionReturn(0);
 }

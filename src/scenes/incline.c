@@ -182,13 +182,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Incline(HbsphSim sim, HbsphScene *s
   scene->report           = Report;
   scene->configure        = Configure;
 
-  sim->terms.continuity   = PETSC_TRUE;
-  sim->terms.delta_sph    = PETSC_TRUE;
-  sim->terms.pressure     = PETSC_TRUE;
-  sim->terms.body_force   = PETSC_TRUE;
-  sim->terms.viscosity    = PETSC_TRUE;
-  sim->terms.walls        = PETSC_TRUE;
-  sim->terms.free_surface = PETSC_TRUE;
-  sim->terms.shifting     = PETSC_FALSE; /* rows of particles slide past each other, as in the channel: nothing clumps */
+  /* no particle shifting: rows of particles slide past each other, as in the channel, and nothing clumps */
+  sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .body_force = PETSC_TRUE, .viscosity = PETSC_TRUE, .walls = PETSC_TRUE, .free_surface = PETSC_TRUE};
   PetscFunctionReturn(0);
 }

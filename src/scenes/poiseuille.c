@@ -139,13 +139,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   /* Body force and the terms this scene needs: no free surface, walls yes. */
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;
   sim->body[0]            = s->G / sim->eos.rho0;
-  sim->terms.continuity   = PETSC_TRUE;
-  sim->terms.delta_sph    = PETSC_TRUE;
-  sim->terms.pressure     = PETSC_TRUE;
-  sim->terms.body_force   = s->G > 0.0 ? PETSC_TRUE : PETSC_FALSE;
-  sim->terms.viscosity    = PETSC_TRUE;
-  sim->terms.walls        = PETSC_TRUE;
-  sim->terms.free_surface = PETSC_FALSE;
+  sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .body_force = (PetscBool)(s->G > 0.0), .viscosity = PETSC_TRUE, .walls = PETSC_TRUE};
   if (s->U != 0.0 && s->G != 0.0 && strcmp(sim->rheology_name, "newtonian")) scene->exact = NULL; /* no closed form */
   {
     PetscReal u[3], xc[3] = {0.0, 0.5 * s->H, 0.0};

@@ -127,7 +127,7 @@ static PetscErrorCode Configure(HbsphSim sim)
     PetscBool tau0_set;
     PetscCall(PetscOptionsHasName(NULL, NULL, "-hb_tau0", &tau0_set));
     PetscCheck(!tau0_set, sim->comm, PETSC_ERR_USER_INPUT, "-slump_tau_prime %g and -hb_tau0 both set the yield stress: give one of them", (double)s->tau_prime);
-    PetscCheck(sim->tau_yield > 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-slump_tau_prime %g needs a rheology with a yield stress (bingham, herschel_bulkley, papanastasiou, bercovier_engelman); -rheology is %s", (double)s->tau_prime, sim->rheology_name);
+    PetscCheck(sim->tau_yield > 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-slump_tau_prime %g needs a rheology with a yield stress (any but newtonian and power_law); -rheology is %s", (double)s->tau_prime, sim->rheology_name);
     sim->rheo.tau0 = s->tau_prime * sim->eos.rho0 * sim->gravity * s->H0;
     sim->tau_yield = sim->rheo.tau0;
   }
