@@ -8,6 +8,9 @@
 # / (neighbour pairs of its rows x passes)), with the passes of each function, and
 # `callgrind step instructions_per_particle_step <N>`.
 set -euo pipefail
+# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
+# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
+OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build}
 source scripts/bench_env.sh
@@ -22,7 +25,7 @@ rm -rf "$OUT"
 mkdir -p "$OUT"
 # shellcheck disable=SC2086 # flag lists
 valgrind --tool=callgrind --callgrind-out-file="$OUT/callgrind.out" --toggle-collect='HbsphSimRun' \
-  "$BUILD/hbsph" -options_file inputs/poiseuille.opts -dim "$DIM" -ny "$NY" -lx "$LX" -viscous_scheme "$SCHEME" \
+  "$BUILD/hbsph" -options_file inputs/poiseuille.opts -operators "$OPERATORS" -dim "$DIM" -ny "$NY" -lx "$LX" -viscous_scheme "$SCHEME" \
   -max_steps "$STEPS" -steady_tol 0 -progress_interval 0 $EXTRA -output_dir "$OUT/run" > "$OUT/stdout.txt" 2>&1
 callgrind_annotate --inclusive=yes --threshold=100 "$OUT/callgrind.out" > "$OUT/annotate.txt"
 /usr/bin/python3 - "$OUT" <<'EOF'

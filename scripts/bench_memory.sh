@@ -8,6 +8,9 @@
 # Environment: NY (81), LX1 (0.6125: 98 columns, 8,526 particles), LX2 (1.8375: 294 columns, 25,578),
 #   STEPS (20), OUT (results/bench_memory).
 set -euo pipefail
+# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
+# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
+OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build-study}
 source scripts/bench_env.sh
@@ -28,7 +31,7 @@ for scheme in explicit implicit; do
     dir="$OUT/${scheme}_lx$k"
     rm -rf "$dir"
     # shellcheck disable=SC2086 # flag lists
-    mpiexec $HBSPH_MPIEXEC_FLAGS -n 1 "$BUILD/hbsph" -options_file inputs/poiseuille.opts -ny "$NY" -lx "$lx" \
+    mpiexec $HBSPH_MPIEXEC_FLAGS -n 1 "$BUILD/hbsph" -options_file inputs/poiseuille.opts -operators "$OPERATORS" -ny "$NY" -lx "$lx" \
       -viscous_scheme "$scheme" -max_steps "$STEPS" -steady_tol 0 -progress_interval 0 -output_interval 0 \
       -output_dir "$dir" -memory_view > "$dir.stdout.txt" 2>&1
     n[$k]=$(/usr/bin/python3 -c "import json; print(json.load(open('$dir/summary.json'))['n_total'])")

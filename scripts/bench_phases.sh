@@ -16,6 +16,9 @@
 # Writes OUT/<scheme>_np<N>/ (the runs), OUT/<scheme>_np<N>.log_view.txt, OUT/core.txt, OUT/phases.md and
 # phases.csv. Run it alone: the timings mean something only when nothing else runs on the cores.
 set -euo pipefail
+# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
+# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
+OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build-study}
 source scripts/bench_env.sh
@@ -37,7 +40,7 @@ for scheme in $SCHEMES; do
     rm -rf "$dir" "$dir.log_view.txt"
     echo "bench_phases: $scheme viscosity, $np rank(s), ny $NY, $MAX_STEPS steps" >&2
     # shellcheck disable=SC2086 # flag lists
-    mpiexec $HBSPH_MPIEXEC_FLAGS -n "$np" "$BUILD/hbsph" -options_file inputs/poiseuille.opts -ny "$NY" \
+    mpiexec $HBSPH_MPIEXEC_FLAGS -n "$np" "$BUILD/hbsph" -options_file inputs/poiseuille.opts -operators "$OPERATORS" -ny "$NY" \
       -viscous_scheme "$scheme" -max_steps "$MAX_STEPS" -steady_tol 0 -progress_interval 0 $EXTRA \
       -output_dir "$dir" -log_view ":$dir.log_view.txt" > "$dir.stdout.txt" 2>&1 \
       || echo "bench_phases: the $scheme run on $np rank(s) exited non-zero (see $dir.stdout.txt)" >&2

@@ -20,6 +20,9 @@
 #   `weak np <N> particles <n> map_bytes_per_rank <b> replicated_map_bytes <b> petscmalloc_per_rank_min <b> petscmalloc_per_rank_max <b>
 #    memory_per_rank <b> messages_per_rank_per_step <m>`
 set -euo pipefail
+# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
+# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
+OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build}
 source scripts/bench_env.sh
@@ -39,7 +42,7 @@ for np in $RANKS; do
   rm -rf "$dir"
   echo "bench_weak_scaling: $np rank(s), ${DIM}D, lx $lx" >&2
   # shellcheck disable=SC2086 # flag lists
-  mpiexec $HBSPH_MPIEXEC_FLAGS -n "$np" "$BUILD/hbsph" -options_file inputs/poiseuille.opts -dim "$DIM" -ny "$NY" -lx "$lx" \
+  mpiexec $HBSPH_MPIEXEC_FLAGS -n "$np" "$BUILD/hbsph" -options_file inputs/poiseuille.opts -operators "$OPERATORS" -dim "$DIM" -ny "$NY" -lx "$lx" \
     -viscous_scheme explicit -partition "$PARTITION" -max_steps "$STEPS" -steady_tol 0 -progress_interval 0 -memory_view -malloc_debug $EXTRA \
     -output_dir "$dir" -log_view ":$dir.log_view.txt" > "$dir.stdout.txt" 2>&1 \
     || echo "bench_weak_scaling: the run on $np rank(s) exited non-zero (see $dir.stdout.txt)" >&2

@@ -104,6 +104,10 @@ class Runner:
         """Run hbsph with -options_file BENCH (or options_file) + opts, stopping it after limit seconds of
         wall time (None: no limit). Returns the run's record (a dict; see make_record)."""
         options_file = options_file or BENCH_OPTS
+        if options_file == BENCH_OPTS and "-operators" not in opts:
+            # the benchmark's series are those of the paper's operators (the scene's default is the accurate
+            # set since issue 14, which the --conv-variants series run as "accurate")
+            opts = ["-operators", "paper"] + list(opts)
         key = (options_file,) + tuple(opts)
         if key in self.by_key:
             rec = self.by_key[key]

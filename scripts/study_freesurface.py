@@ -60,6 +60,9 @@ def study_incline(a, R, out):
     res = {"runs": [], "figs": []}
     for n in m["incline_n"]:
         res["runs"].append((n, run(R, f"incline_n{n}", INCLINE_OPTS, ["-incline_n", str(n)] + m["incline_extra"], m["timeout"], "incline")))
+    # the same with the paper's operators (the scene's default is the accurate set since issue 14)
+    res["paper"] = {n: run(R, f"incline_paper_n{n}", INCLINE_OPTS, ["-incline_n", str(n), "-operators", "paper"] + m["incline_extra"],
+                           m["timeout"], "incline") for n in m["incline_n"]}
     good = [(n, r) for n, r in res["runs"] if r["fs"].get("err_l2_rel") is not None]
     dx = [r["fs"]["incline_depth"] / (n + 0.5) for n, r in good]
     err = [r["fs"]["err_l2_rel"] for n, r in good]
@@ -143,11 +146,14 @@ def section_incline(a, res, fig):
              "Newton), against the closed form: the channel's half profile with G = rho0 g sin(alpha), zero shear at the surface. "
              "The viscous term sums over the neighbours that exist (the missing half of the support is the stress-free "
              "surface, as the symmetric half of the channel is); under this surface the fluid is a plug, so the shear rate "
-             "read low by the truncated support does not matter there.", "",
-             L.md_table(["rows", "status", "L2 error", "Linf error", "surface speed", "closed form", "steps", "wall (s)", "particle-steps/s"],
+             "read low by the truncated support does not matter there. Operators: the scene's default, the accurate set "
+             "(docs/OPERATORS.md; no background pressure under a free surface), and `-operators paper` for comparison.", "",
+             L.md_table(["rows", "status", "L2 error", "Linf error", "surface speed", "closed form", "steps", "wall (s)", "particle-steps/s",
+                         "L2 error, `-operators paper`"],
                         [[n, r["status"], f(s.get("err_l2_rel"), ".4f"), f(s.get("err_linf_rel"), ".4f"), f(s.get("surface_speed"), ".4f"),
                           f(s.get("surface_speed_exact"), ".4f"), f(s.get("steps")), f(s.get("wall_seconds"), ".3g"),
-                          f(s.get("particle_steps_per_second"), ".3g")] for n, r in res["runs"] for s in [r["fs"]]]), ""]
+                          f(s.get("particle_steps_per_second"), ".3g"), f(res.get("paper", {}).get(n, {}).get("fs", {}).get("err_l2_rel"), ".4f")]
+                         for n, r in res["runs"] for s in [r["fs"]]]), ""]
     if res.get("order") is not None:
         lines += [f"Observed order (least squares over the resolutions): {res['order']:.2f}; pairwise: "
                   + ", ".join(f(o, ".2f") for o in res["pairwise"]) + ".", ""]

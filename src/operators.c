@@ -2,7 +2,7 @@
    volumes and densities, which stay fixed within a step (and within the implicit solve):
      R_i  = M_i^-1, the gradient matrix: M_i = sum_j V_j e_ij (x) grad_i W_ij with e = r_ji (-shear_gradient
             corrected; I for sph) and, for -wall_velocity quadratic, minus sum_walls V_j v_ij (x) grad_i W_ij;
-     n_i  = sum_j K_ij r^2 / (2d) of -visc_operator normalised (refreshed on the ghosts: pair weight 2/(n_i + n_j));
+     n_i  = rho_i sum_j K_ij r^2 / (2d) of -visc_operator normalised (refreshed on the ghosts: pair weight 2/(n_i + n_j));
      A_i  and s1_i = sum_j K_ij (A_i : e e) r_ji of -visc_operator consistent;
      b_i, 1/s_i of the interpolation of -shear_gradient deconvolved. */
 #include <hbsph/hbsph.h>
@@ -40,7 +40,9 @@ HBSPH_INLINE void OperatorGeometryLoop(const PetscInt d, HbsphSim sim)
       }
       if (deconv && HbsphIsFluid(P, j)) HbsphInterpolationMomentsAdd(d, P->vol[j], HbsphKernelW(&sim->kernel, PetscSqrtReal(r2)), rji, M1, M2);
       if (sim->visc_op != HBSPH_VISC_OP_MORRIS) {
-        const PetscReal K = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
+        /* rho_i K: the moments are those of the Laplacian, K without the 1/rho_i of the acceleration (n_i = 1
+           in the continuum at any rho0; without rho_i the viscous term came out rho0 times too large) */
+        const PetscReal K = P->rho[i] * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
         if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) nl += HbsphLaplacianMoment(d, K, r2);
         else HbsphConsistentMatrixAdd(d, K, rij, r2, Mc);
       }

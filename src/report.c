@@ -332,6 +332,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddString(S, "wall_viscosity", HbsphWallViscosities[sim->wall_visc]));
   PetscCall(HbsphSummaryAddString(S, "wall_velocity", HbsphWallVelocities[sim->wall_vel]));
   PetscCall(HbsphSummaryAddString(S, "operators", HbsphOperatorSets[sim->operators]));
+  PetscCall(HbsphSummaryAddReal(S, "p_background", sim->eos.p_background));
   PetscCall(HbsphSummaryAddString(S, "shear_gradient", HbsphShearGradients[sim->shear_gradient]));
   PetscCall(HbsphSummaryAddString(S, "shear_rate", HbsphShearRateKinds[sim->shear_rate]));
   PetscCall(HbsphSummaryAddString(S, "visc_operator", HbsphViscOperators[sim->visc_op]));

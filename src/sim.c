@@ -32,7 +32,7 @@ PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
 PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
 {
   char                scene_name[64] = "poiseuille";
-  PetscBool           set;
+  PetscBool           set, pb_set;
   PetscReal           c0 = 0.0, m = 0.0, skin, eta;
 
   PetscFunctionBeginUser;
@@ -52,7 +52,7 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsReal("-eos_gamma", "Tait exponent", "", sim->eos.gamma, &sim->eos.gamma, NULL));
   PetscCheck(sim->eos.gamma >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-eos_gamma %g is out of range: allowed >= 1", (double)sim->eos.gamma);
   sim->eos.p_background = 0.0;
-  PetscCall(PetscOptionsReal("-p_background", "Background pressure (Pa)", "", sim->eos.p_background, &sim->eos.p_background, NULL));
+  PetscCall(PetscOptionsReal("-p_background", "Background pressure (Pa); default 0, or 5% of rho0 c0^2 with operators other than the paper's in scenes without a free surface (the pair shear rate's wall rows need it: docs/OPERATORS.md)", "", sim->eos.p_background, &sim->eos.p_background, &pb_set));
   CHECK_NONNEG("-p_background", sim->eos.p_background);
 
   PetscCall(PetscStrncpy(sim->rheology_name, "herschel_bulkley", sizeof(sim->rheology_name)));
@@ -91,23 +91,6 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsEnum("-visc_mean", "Pair mean of the effective viscosity", "", HbsphViscosityMeans, (PetscEnum)sim->visc_mean, (PetscEnum *)&sim->visc_mean, NULL));
   sim->wall_visc = HBSPH_WALL_VISC_SHEPARD;
   PetscCall(PetscOptionsEnum("-wall_viscosity", "Viscosity of wall particles: Shepard average of the fluid next to them (PHYSICS.md's reference), or that of the interacting fluid particle", "", HbsphWallViscosities, (PetscEnum)sim->wall_visc, (PetscEnum *)&sim->wall_visc, NULL));
-  /* The operators (docs/OPERATORS.md): -operators sets the defaults of the four options after it. */
-  sim->operators = HBSPH_OPERATORS_PAPER;
-  PetscCall(PetscOptionsEnum("-operators", "Viscous operators: paper (Park & Zohdi 2019: -shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero) or accurate (corrected, pair, normalised, quadratic); the four options override it", "", HbsphOperatorSets, (PetscEnum)sim->operators, (PetscEnum *)&sim->operators, NULL));
-  {
-    const PetscBool acc = (PetscBool)(sim->operators == HBSPH_OPERATORS_ACCURATE);
-    sim->shear_gradient = acc ? HBSPH_GRADIENT_CORRECTED : HBSPH_GRADIENT_SPH;
-    sim->shear_rate     = acc ? HBSPH_SHEAR_RATE_PAIR : HBSPH_SHEAR_RATE_PARTICLE;
-    sim->visc_op        = acc ? HBSPH_VISC_OP_NORMALISED : HBSPH_VISC_OP_MORRIS;
-    sim->wall_vel       = acc ? HBSPH_WALL_VEL_QUADRATIC : HBSPH_WALL_VEL_ZERO;
-  }
-  PetscCall(PetscOptionsEnum("-shear_gradient", "Velocity gradient of the shear rate: sph (the paper), corrected (renormalised, exact for linear fields on any particle set) or deconvolved (corrected, then one van Cittert step 2 G - <G> that removes the kernel's O(h^2) smoothing)", "", HbsphShearGradients, (PetscEnum)sim->shear_gradient, (PetscEnum *)&sim->shear_gradient, NULL));
-  PetscCall(PetscOptionsEnum("-shear_rate", "Where the viscosity is evaluated: particle (mu_eff of each particle's shear rate, averaged by -visc_mean; the paper) or pair (mu_eff of the gradient at each pair's midpoint: keeps the yield surface sharp)", "", HbsphShearRateKinds, (PetscEnum)sim->shear_rate, (PetscEnum *)&sim->shear_rate, NULL));
-  PetscCall(PetscOptionsEnum("-visc_operator", "Viscous operator: morris (Morris / Shao-Lo, the paper), normalised (divided by the kernel's second moment on the particles: exact Laplacian of quadratics on a lattice) or consistent (tensor-normalised and gradient-corrected: exact for quadratics on any particle set)", "", HbsphViscOperators, (PetscEnum)sim->visc_op, (PetscEnum *)&sim->visc_op, NULL));
-  PetscCall(PetscOptionsEnum("-wall_velocity", "Velocity of wall particles in the viscous term and shear rate: zero (their own velocity, the paper), morris (the fluid velocity extrapolated linearly through the wall, Morris et al. 1997) or quadratic (the parabola through the wall velocity, the fluid particle's velocity and its normal derivative)", "", HbsphWallVelocities, (PetscEnum)sim->wall_vel, (PetscEnum *)&sim->wall_vel, NULL));
-  sim->wall_beta_max = 2.0;
-  PetscCall(PetscOptionsReal("-wall_beta_max", "Cap of the Morris factor beta = 1 + d_wall/d_fluid (-wall_velocity morris)", "", sim->wall_beta_max, &sim->wall_beta_max, NULL));
-  PetscCheck(sim->wall_beta_max >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-wall_beta_max %g is out of range: allowed >= 1", (double)sim->wall_beta_max);
   sim->wall_layers = 3;
   PetscCall(PetscOptionsInt("-wall_layers", "Rows of wall (ghost) particles behind each wall surface (scenes with walls)", "", sim->wall_layers, &sim->wall_layers, NULL));
   PetscCheck(sim->wall_layers >= 3, sim->comm, PETSC_ERR_USER_INPUT, "-wall_layers %" PetscInt_FMT " is out of range: allowed >= 3 (the kernel reaches 3 dx)", sim->wall_layers);
@@ -193,6 +176,24 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
 
   /* Options whose defaults the scene sets */
   PetscOptionsBegin(sim->comm, NULL, "hbsph: terms the scene asked for (defaults per scene)", "hbsph");
+  /* The operators (docs/OPERATORS.md): the scene sets the default of -operators, -operators those of the four
+     options after it. */
+  sim->operators = sim->scene.operators;
+  PetscCall(PetscOptionsEnum("-operators", "Viscous operators: paper (Park & Zohdi 2019: -shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero) or accurate (corrected, pair, normalised, quadratic; with a background pressure, see -p_background); the four options override it; default per scene (docs/OPERATORS.md)", "", HbsphOperatorSets, (PetscEnum)sim->operators, (PetscEnum *)&sim->operators, NULL));
+  {
+    const PetscBool acc = (PetscBool)(sim->operators == HBSPH_OPERATORS_ACCURATE);
+    sim->shear_gradient = acc ? HBSPH_GRADIENT_CORRECTED : HBSPH_GRADIENT_SPH;
+    sim->shear_rate     = acc ? HBSPH_SHEAR_RATE_PAIR : HBSPH_SHEAR_RATE_PARTICLE;
+    sim->visc_op        = acc ? HBSPH_VISC_OP_NORMALISED : HBSPH_VISC_OP_MORRIS;
+    sim->wall_vel       = acc ? HBSPH_WALL_VEL_QUADRATIC : HBSPH_WALL_VEL_ZERO;
+  }
+  PetscCall(PetscOptionsEnum("-shear_gradient", "Velocity gradient of the shear rate: sph (the paper), corrected (renormalised, exact for linear fields on any particle set) or deconvolved (corrected, then one van Cittert step 2 G - <G> that removes the kernel's O(h^2) smoothing)", "", HbsphShearGradients, (PetscEnum)sim->shear_gradient, (PetscEnum *)&sim->shear_gradient, NULL));
+  PetscCall(PetscOptionsEnum("-shear_rate", "Where the viscosity is evaluated: particle (mu_eff of each particle's shear rate, averaged by -visc_mean; the paper) or pair (mu_eff of the gradient at each pair's midpoint: keeps the yield surface sharp)", "", HbsphShearRateKinds, (PetscEnum)sim->shear_rate, (PetscEnum *)&sim->shear_rate, NULL));
+  PetscCall(PetscOptionsEnum("-visc_operator", "Viscous operator: morris (Morris / Shao-Lo, the paper), normalised (divided by the kernel's second moment on the particles: exact Laplacian of quadratics on a lattice) or consistent (tensor-normalised and gradient-corrected: exact for quadratics on any particle set)", "", HbsphViscOperators, (PetscEnum)sim->visc_op, (PetscEnum *)&sim->visc_op, NULL));
+  PetscCall(PetscOptionsEnum("-wall_velocity", "Velocity of wall particles in the viscous term and shear rate: zero (their own velocity, the paper), morris (the fluid velocity extrapolated linearly through the wall, Morris et al. 1997) or quadratic (the parabola through the wall velocity, the fluid particle's velocity and its normal derivative)", "", HbsphWallVelocities, (PetscEnum)sim->wall_vel, (PetscEnum *)&sim->wall_vel, NULL));
+  sim->wall_beta_max = 2.0;
+  PetscCall(PetscOptionsReal("-wall_beta_max", "Cap of the Morris factor beta = 1 + d_wall/d_fluid (-wall_velocity morris)", "", sim->wall_beta_max, &sim->wall_beta_max, NULL));
+  PetscCheck(sim->wall_beta_max >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-wall_beta_max %g is out of range: allowed >= 1", (double)sim->wall_beta_max);
   PetscCall(PetscOptionsBool("-shifting", "Particle shifting (delta+-SPH, Sun et al. 2017): keeps mixing particles uniform; default on in scenes whose particles mix (cavity)", "", sim->terms.shifting, &sim->terms.shifting, NULL));
   sim->shift_R = 0.2;
   PetscCall(PetscOptionsReal("-shift_R", "Particle shifting: weight R of close pairs in 1 + R (W/W(dx))^4", "", sim->shift_R, &sim->shift_R, NULL));
@@ -228,6 +229,11 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->kernel = HbsphKernelCreate(sim->dim, sim->h);
   sim->eta2   = (eta * sim->h) * (eta * sim->h);
   sim->eos.c0 = c0 > 0.0 ? c0 : 10.0 * PetscMax(sim->scene.u_ref, 0.1);
+  /* Operators other than the paper's need a background pressure where nothing fixes the pressure's level:
+     without it, on the 11-row benchmark the first fluid row next to each wall buckles from t = 8 s (growth
+     2.5 /s) with the pair shear rate; with 5% of rho0 c0^2 it stays flat to t = 40 s (1% of it only
+     delays the buckling to t = 14 s). A free surface fixes p = 0 there. */
+  if (!pb_set && !HbsphOperatorsArePaper(sim) && !sim->terms.free_surface) sim->eos.p_background = HBSPH_P_BACKGROUND_FRACTION * sim->eos.rho0 * sim->eos.c0 * sim->eos.c0;
   PetscCheck(sim->wall_vel == HBSPH_WALL_VEL_ZERO || (sim->terms.walls && sim->scene.wall_surface), sim->comm, PETSC_ERR_USER_INPUT, "-wall_velocity %s needs a scene with walls; scene %s has none", HbsphWallVelocities[sim->wall_vel], sim->scene.name);
   sim->need_R = (PetscBool)(sim->shear_gradient != HBSPH_GRADIENT_SPH || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
   PetscFunctionReturn(0);
@@ -311,7 +317,7 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPrintf(viewer, "hbsph: scene %s, %" PetscInt_FMT "D, %" PetscInt64_FMT " fluid + %" PetscInt64_FMT " wall particles, dx %g, h %g, c0 %g\n", sim->scene.name, sim->dim, sim->n_fluid_global, sim->n_total_global - sim->n_fluid_global, (double)sim->dx, (double)sim->h, (double)sim->eos.c0));
   if (sim->scene.view) PetscCall(sim->scene.view(sim, viewer));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, wall viscosity %s, wall velocity %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], HbsphWallVelocities[sim->wall_vel], (double)sim->theta));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "Operators: %s (shear gradient %s, shear rate %s, viscous operator %s, wall velocity %s)\n", HbsphOperatorSets[sim->operators], HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel]));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Operators: %s (shear gradient %s, shear rate %s, viscous operator %s, wall velocity %s); background pressure %g\n", HbsphOperatorSets[sim->operators], HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel], (double)sim->eos.p_background));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Terms on: continuity %s, delta-SPH %s, pressure %s, body force %s, viscosity %s, walls %s, free surface %s, shifting %s\n", T->continuity ? "yes" : "no", T->delta_sph && sim->delta > 0 ? "yes" : "no", T->pressure ? "yes" : "no", T->body_force ? "yes" : "no", T->viscosity ? "yes" : "no", T->walls ? "yes" : "no", T->free_surface ? "yes" : "no", T->shifting ? "yes" : "no"));
   if (T->shifting) PetscCall(PetscViewerASCIIPrintf(viewer, "Particle shifting: R %g, cap %g dx\n", (double)sim->shift_R, (double)sim->shift_max));
   PetscCall(HbsphDomainView(sim->D, sim->P, viewer));

@@ -15,6 +15,7 @@
    or the consistent operator: GMRES then where the paper's take CG) and, as their Newton linearisation,
    the matrix-free Jacobian preconditioned by it (the newton preset; the exact Jacobian's pair pieces are
    the paper's operators'). */
+#include <petscdmshell.h>
 #include <hbsph/viscous_terms.h>
 #include <hbsph/errors.h>
 
@@ -364,6 +365,10 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
     PetscCall(SNESSetType(vs->snes, sim->visc_preset == HBSPH_VISC_SOLVER_ANDERSON ? SNESANDERSON : SNESNGMRES));
     PetscCall(SNESGetNPC(vs->snes, &npc));
     PetscCall(SNESSetType(npc, SNESNEWTONLS));
+    /* no cap on the preconditioner's residual evaluations: its count runs on over the solves of a run, and
+       PETSc's default 10,000 stopped the 11-row benchmark at step 1,897 (DIVERGED_FUNCTION_COUNT inside,
+       DIVERGED_INNER outside, whatever dt) */
+    PetscCall(SNESSetTolerances(npc, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, -1));
     PetscCall(SNESGetLineSearch(npc, &nls));
     PetscCall(SNESLineSearchSetType(nls, SNESLINESEARCHBASIC));
     PetscCall(SNESGetKSP(npc, &nksp));
@@ -418,9 +423,26 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     PetscCall(MatConvert(A, MATAIJ, MAT_INITIAL_MATRIX, &vs->J)); /* replaced by the assembled Jacobian at every evaluation */
     break;
   }
+  {
+    /* A shell DM of the new layout: SNESSetWorkVecs (Anderson, NGMRES) duplicates the DM's global vector,
+       which SNESReset leaves as it was (on 2 ranks the first solve after a migration failed in VecCopy) */
+    DM dm;
+    PetscCall(DMShellCreate(sim->comm, &dm));
+    PetscCall(DMShellSetGlobalVector(dm, vs->U));
+    PetscCall(SNESSetDM(vs->snes, dm));
+    if (npc) PetscCall(SNESSetDM(npc, dm));
+    PetscCall(DMDestroy(&dm));
+  }
   PetscCall(SNESSetFunction(vs->snes, NULL, FormFunction, vs));
   PetscCall(SNESSetJacobian(vs->snes, vs->J, A, FormJacobian, vs));
-  if (npc) PetscCall(SNESSetJacobian(npc, A, A, FormJacobian, vs));
+  if (npc) {
+    /* the preconditioner's residual vector, of the new layout too */
+    Vec f;
+    PetscCall(VecDuplicate(vs->U, &f));
+    PetscCall(SNESSetFunction(npc, f, FormFunction, vs));
+    PetscCall(VecDestroy(&f));
+    PetscCall(SNESSetJacobian(npc, A, A, FormJacobian, vs));
+  }
   PetscCall(VecDestroy(&vs->xs));
   PetscCall(VecDestroy(&vs->ys));
   PetscCall(KSPDestroy(&vs->ksps));
@@ -496,14 +518,15 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   v->cont_factor = 10.0;
   PetscCall(PetscOptionsReal("-visc_continuation_factor", "Ratio of the regularisation shear rates of consecutive continuation stages", "", v->cont_factor, &v->cont_factor, NULL));
   PetscCheck(v->cont_factor > 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_continuation_factor %g is out of range: allowed > 1", (double)v->cont_factor);
-  /* Picard after a failed Newton solve: the newton preset with the exact Jacobian only (the other presets'
-     outer Jacobian is the Picard matrix, a matrix-free operator, or unused) */
+  /* Picard after a failed Newton solve: the newton preset only, whose Jacobian (exact, or matrix-free with the
+     operator options) is not the Picard matrix (the other presets' outer Jacobian is the Picard matrix, the
+     jfnk preset's a matrix-free operator built on it, or unused) */
   {
-    const PetscBool newton_exact = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON && v->jtype != HBSPH_VISC_JACOBIAN_PICARD);
-    v->picard_fallback           = newton_exact ? 1000 : 0;
-    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton and the exact Jacobian: after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
+    const PetscBool newton = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON);
+    v->picard_fallback     = newton ? 1000 : 0;
+    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton: after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
     PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
-    PetscCheck(v->picard_fallback == 0 || newton_exact, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton with the exact Jacobian (-visc_jacobian exact or assembled): allowed 0 here", v->picard_fallback);
+    PetscCheck(v->picard_fallback == 0 || newton, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton: allowed 0 here", v->picard_fallback);
   }
   PetscOptionsEnd();
   PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype != HBSPH_VISC_JACOBIAN_PICARD), &v->jac));
@@ -690,13 +713,14 @@ static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *co
   PetscFunctionReturn(0);
 }
 
-/* Picard fall-back (-visc_picard_fallback): after Newton with the exact Jacobian and its continuation have
-   failed, Picard iterations (the Picard matrix as the Jacobian, full steps) from the initial guess. Newton
+/* Picard fall-back (-visc_picard_fallback): after Newton and its continuation have
+   failed, Picard iterations (the Picard matrix as the Jacobian, the l2 line search) from the initial guess. Newton
    can stall in a local minimum of ||F|| that is not a root: the viscous operator with particle viscosities
    is not the gradient of a convex dissipation, and at a yield event (a layer at the plug's edge yielding in
-   one step) the root lies far from the old state. Picard's iteration does not descend ||F|| and goes there
-   (docs/RESULTS.md "Bingham cavity": 482 iterations where Newton stalled). The SNES's Jacobian, line search
-   and iteration limit are restored afterwards. */
+   one step) the root lies far from the old state. Picard's steps do not follow ||F|| downhill and get there
+   (the l2 line search only scales each to the least ||F|| along it; docs/RESULTS.md "Bingham cavity": 482 iterations where Newton stalled). With the operator options the
+   Newton step is matrix-free and the fall-back the same. The SNES's Jacobian, line search and iteration
+   limit are restored afterwards. */
 static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *converged)
 {
   SNESLineSearch     ls;
@@ -718,7 +742,11 @@ static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *
   PetscCall(SNESGetJacobian(vs->snes, &Amat, NULL, NULL, NULL));
   PetscCall(PetscObjectReference((PetscObject)Amat));
   PetscCall(SNESSetJacobian(vs->snes, A, A, FormJacobian, vs));
-  PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+  /* l2: Picard steps scaled to minimise ||F||^2 along them. With the pair shear rate (-operators accurate)
+     full steps cycle at a yield event (the 12 x 12 Bingham cavity at gd0 = 1e-3: a period of 50 iterations
+     between ||F|| = 0.36 and 0.50), where l2 converges in 123 (full steps damped by 0.5: 178); with the
+     paper's operators both give the same run (ctest cavity_bingham_picard_fallback: 2 fall-backs) */
+  PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHL2));
   PetscCall(SNESSetTolerances(vs->snes, atol, rtol, stol, vs->picard_fallback, maxf < 0 ? maxf : PetscMax(maxf, 10 * vs->picard_fallback)));
   PetscCall(VecCopy(vs->U0, vs->U));
   vs->loaded = PETSC_FALSE;

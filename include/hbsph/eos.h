@@ -6,6 +6,10 @@ typedef struct {
   PetscReal rho0, c0, gamma, p_background;
 } HbsphEOS;
 
+/* The default background pressure, as a fraction of rho0 c0^2, with operators other than the paper's in
+   scenes without a free surface (sim.c) */
+#define HBSPH_P_BACKGROUND_FRACTION 0.05
+
 static inline PetscReal HbsphEOSB(const HbsphEOS *e)
 {
   return e->rho0 * e->c0 * e->c0 / e->gamma;

@@ -26,11 +26,11 @@
                         half-way (HbsphWallMidpointGradient); mu_ij = mu_eff(gd(G_ij)). Second-order at the
                         midpoint, and zero inside a plug whatever its neighbours do: the yield surface stays sharp;
      operators          morris:     a_i = sum_j mu_ij K_ij du_ij
-                        normalised: the same with K_ij 2/(n_i + n_j) (walls: K_ij/n_i), n_i = sum_j K_ij r^2/(2d),
+                        normalised: the same with K_ij 2/(n_i + n_j) (walls: K_ij/n_i), n_i = rho_i sum_j K_ij r^2/(2d),
                                     the kernel's second moment on the particles (1 in the continuum, 0.99727 on
                                     the benchmark's lattice): exact Laplacian of quadratics on a lattice;
                         consistent: a_i = sum_j K_ij (A_i : e_ij e_ij) [mu_ij du_ij - mu_i G_i r_ji], A_i symmetric
-                                    with sum_j K_ij (A_i : e e) r_ij (x) r_ij / 2 = I: exact for quadratic u on any
+                                    with rho_i sum_j K_ij (A_i : e e) r_ij (x) r_ij / 2 = I: exact for quadratic u on any
                                     particle set given an exact gradient (Fatehi & Manzari 2011 in a scalar-weight
                                     form); it carries grad mu . grad u through mu_ij. */
 #pragma once

@@ -16,6 +16,9 @@ typedef struct {
   PetscReal lo[HBSPH_MAX_DIM], hi[HBSPH_MAX_DIM];
   PetscBool periodic[HBSPH_MAX_DIM];
   PetscReal u_ref; /* velocity scale: the default c0 is 10 times it */
+  /* The default of -operators in this scene (zero: the paper's), the most accurate set measured stable on it
+     (docs/OPERATORS.md "Defaults per scene") */
+  HbsphOperatorSet operators;
   /* Gravity-driven scenes set gravity: the core then reads -gravity g (default 9.81 m/s^2, refused for the
      other scenes), sets sim->gravity = g and the body force sim->body = g gravity_dir (gravity_dir: the
      unit vector of gravity in the scene's coordinates; zero means -y), reads -ke_stop (the scene's default

@@ -140,6 +140,9 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;
   sim->body[0]            = s->G / sim->eos.rho0;
   sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .body_force = (PetscBool)(s->G > 0.0), .viscosity = PETSC_TRUE, .walls = PETSC_TRUE};
+  /* 0.78% / 0.19% at 21 / 41 rows against the paper operators' 13% / 3.4%, stable at 11 rows with the
+     background pressure it brings (docs/OPERATORS.md "Defaults per scene") */
+  scene->operators = HBSPH_OPERATORS_ACCURATE;
   if (s->U != 0.0 && s->G != 0.0 && strcmp(sim->rheology_name, "newtonian")) scene->exact = NULL; /* no closed form */
   {
     PetscReal u[3], xc[3] = {0.0, 0.5 * s->H, 0.0};

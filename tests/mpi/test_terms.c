@@ -556,13 +556,16 @@ int main(int argc, char **argv)
     PetscCall(PetscOptionsInsertString(NULL, "-visc_solver picard -skin 0.3"));
     /* the exact Jacobian (test 7) linearises the paper's operators only (HbsphOperatorsArePaper) */
     {
-      const char *ops[] = {"-operators", "-shear_gradient", "-shear_rate", "-visc_operator"};
-      char        wv[64] = "zero";
+      const char *ops[] = {"-shear_gradient", "-shear_rate", "-visc_operator"};
+      char        wv[64] = "zero", set_name[64] = "paper";
       PetscBool   paper  = PETSC_TRUE, set;
       for (size_t k = 0; k < sizeof ops / sizeof ops[0]; k++) {
         PetscCall(PetscOptionsHasName(NULL, NULL, ops[k], &set));
         if (set) paper = PETSC_FALSE;
       }
+      /* -operators paper is what tests/CMakeLists.txt passes unless a test chooses others */
+      PetscCall(PetscOptionsGetString(NULL, NULL, "-operators", set_name, sizeof set_name, NULL));
+      if (strcmp(set_name, "paper")) paper = PETSC_FALSE;
       PetscCall(PetscOptionsGetString(NULL, NULL, "-wall_velocity", wv, sizeof wv, NULL));
       PetscCall(PetscStrInList(wv, "zero,morris", ',', &set));
       if (paper && set) PetscCall(PetscOptionsInsertString(NULL, "-visc_jacobian exact"));

@@ -35,6 +35,10 @@ target_link_libraries(bench_core PRIVATE hbsph_core)
 # G-dependent, non-symmetric part included). -wall_beta_max 10: beta = 1 + d_j/d_i uncapped (exactness).
 hbsph_mpi_test(mpi_terms_accurate_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -rheology newtonian -wall_beta_max 10)
 hbsph_mpi_test(mpi_terms_consistent_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -rheology newtonian -wall_beta_max 10)
+# ... at rho0 = 1000 (water, the free-surface scenes): the Laplacian's normalisation is that of the kernel's
+# moments, not of the acceleration's 1/rho (before the fix a_v came out rho0 times k Lap u / rho0)
+hbsph_mpi_test(mpi_terms_accurate_rho1000_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -rheology newtonian -wall_beta_max 10 -rho0 1000)
+hbsph_mpi_test(mpi_terms_consistent_rho1000_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -rheology newtonian -wall_beta_max 10 -rho0 1000)
 hbsph_mpi_test(mpi_terms_accurate_hb_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 1 -operators accurate -wall_beta_max 10)
 hbsph_mpi_test(mpi_terms_pair_morris_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -wall_velocity morris -visc_operator consistent -wall_beta_max 10)
 # Free-surface detection (issue 12) on a dam-break column (2D and 3D) and a slump block: exactly the outer

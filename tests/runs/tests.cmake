@@ -23,7 +23,11 @@ function(hbsph_run_test name ranks)
   endif()
 endfunction()
 
-set(BENCH -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -progress_interval 0)
+# The benchmark with the paper's operators, which the tests below pin (their references were measured with
+# them; a later -operators accurate overrides it); the scene's defaults (the accurate set) are tested by
+# run_default_* below.
+set(BENCH -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -progress_interval 0 -operators paper)
+set(BENCH_DEFAULT -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -progress_interval 0)
 
 # Newtonian channel, explicit viscosity, 2 ranks: lattice reference 0.027 at 21 rows (measured 0.0197).
 hbsph_run_test(run_newtonian_explicit_ny21 2 CHECKS --max err_l2_rel=0.03 --max err_linf_rel=0.03
@@ -124,6 +128,29 @@ hbsph_run_test(run_hb_accurate_ny11 2 CHECKS --max err_l2_rel=0.025 --equal stat
 # Morris walls 0.0054): bound 1e-3.
 hbsph_run_test(run_newtonian_accurate_ny21 2 CHECKS --max err_l2_rel=1e-3 --equal steady=true
   ARGS ${BENCH} -ny 21 -rheology newtonian -operators accurate)
+# The scene's defaults (no -operators): the accurate set with its background pressure, 5% of rho0 c0^2 =
+# 5.689 Pa (c0 = 10.667). At 21 rows to steady state against the exact profile (the model of the operators
+# 0.0080; measured 0.0075 on 1 rank: bound 0.0095, the model plus the 11-row run's distance from it) and the
+# model row by row (as run_hb_accurate_ny11 at 21 rows: 8e-4 measured before the background pressure:
+# bound 2e-3).
+hbsph_run_test(run_default_ny21 2 CHECKS --max err_l2_rel=0.0095 --equal steady=true --equal status=\"ok\" --equal operators=\"accurate\"
+  --min p_background=5.68 --max p_background=5.70 --lattice ${HBSPH_RUN_OUT}/lattice_accurate_ny21.csv 2e-3
+  ARGS ${BENCH_DEFAULT} -ny 21 FIXTURES_REQUIRED lattice_accurate_ny21)
+# ... stable at 11 rows: to t = 16 s, twice the time at which, without the background pressure, the first
+# fluid row next to each wall began to buckle (t = 8 s; failed solves from t = 10.8 s): no failed solve
+# (the first one switches the AMG smoother) and the error within the band measured over t = 3-40 s
+# (0.0198-0.0217; the model 0.0190): bound 0.025.
+hbsph_run_test(run_default_ny11_t16 2 CHECKS --max err_l2_rel=0.025 --equal status=\"ok\" --max smoother_switches=0 --max continuation_stages=0
+  --lattice ${HBSPH_RUN_OUT}/lattice_accurate_ny11.csv 5e-3
+  ARGS ${BENCH_DEFAULT} -ny 11 -t_final 16 -steady_tol 0 FIXTURES_REQUIRED lattice_accurate_ny11)
+# -operators paper alone gives the paper's operators and no background pressure (the pins above)
+hbsph_run_test(run_paper_defaults 2 CHECKS --equal operators=\"paper\" --equal shear_rate=\"particle\" --max p_background=0
+  ARGS ${BENCH_DEFAULT} -ny 11 -operators paper -max_steps 5)
+# Anderson's nonlinear preconditioner counts its residual evaluations over the run: PETSc's default cap of
+# 10,000 stopped this run at step 2,499 (t = 4.17 s, 4 evaluations per step); the preset lifts it. On 2 ranks
+# the first solve after a migration failed too (work vectors of the old layout), until each layout got its
+# own shell DM.
+hbsph_run_test(run_hb_anderson_t5 2 CHECKS --equal status=\"ok\" --min time=4.99 ARGS ${BENCH} -ny 11 -visc_solver anderson -t_final 5 -steady_tol 0)
 hbsph_run_test(bad_operators 2 CHECKS "--fail=-operators" ARGS ${BENCH} -operators nope)
 hbsph_run_test(bad_visc_operator 2 CHECKS "--fail=-visc_operator" ARGS ${BENCH} -visc_operator nope)
 
@@ -362,7 +389,7 @@ hbsph_run_test(cavity_bingham_n12 2 CHECKS --equal steady=true --equal status=\"
 set(CAVB16 -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 16 -max_steps 700)
 hbsph_run_test(cavity_bingham_picard_fallback 2 CHECKS --equal status=\"ok\" --equal solves=700 --min picard_fallbacks=1 ARGS ${CAVB16})
 hbsph_run_test(bad_picard_fallback 2 CHECKS "--fail=-visc_picard_fallback -1: allowed >= 0" ARGS ${BENCH} -visc_picard_fallback -1)
-hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs -visc_solver newton with the exact Jacobian" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
+hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs -visc_solver newton: allowed 0 here" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
 hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
 hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)
@@ -440,12 +467,17 @@ set(MM ${CMAKE_SOURCE_DIR}/tests/data/martin_moyce_1952_n2.csv)
 # transient of the truncated kernel at the surface; bound 1.5 times the measured value).
 hbsph_run_test(run_tank_at_rest 2 CHECKS --max floor_pressure_rel=1.01 --min floor_pressure_rel=0.99 --max u_max_run_rel=0.06
   --equal status=\"ok\" --min acoustic_times=140 ARGS -options_file ${FS}/tank.opts -tank_n 10 -progress_interval 0)
-# A Herschel-Bulkley layer down a 30-degree incline, 10 rows, to t = 1 s (five viscous times h^2 rho0/mu;
-# the error is flat from t = 0.6 s: 0.1197, 0.1149 at 0.9 s, then 0.115-0.117 as pressure noise comes and
-# goes) against the closed form (the channel's half profile with G = rho0 g sin(alpha)): bound 0.125, below
-# the channel's own error at the equivalent 21 rows (0.1323, the same operators).
-hbsph_run_test(run_incline_n10 2 CHECKS --max err_l2_rel=0.125 --equal status=\"ok\"
+# A Herschel-Bulkley layer down a 30-degree incline, 10 rows, to t = 1 s (five viscous times h^2 rho0/mu)
+# against the closed form (the channel's half profile with G = rho0 g sin(alpha)). With the scene's default
+# operators (the accurate set): measured 0.0078 at t = 1 s and 0.0081-0.0092 over t = 1-1.5 s (pressure
+# noise): bound 0.012 (1.3 times the largest).
+hbsph_run_test(run_incline_n10 2 CHECKS --max err_l2_rel=0.012 --equal status=\"ok\" --equal operators=\"accurate\" --max p_background=0
   ARGS -options_file ${FS}/incline.opts -t_final 1 -steady_tol 0 -progress_interval 0)
+# ... with the paper's operators: the error is flat from t = 0.6 s (0.1197, 0.1149 at 0.9 s, then 0.115-0.117
+# as pressure noise comes and goes): bound 0.125, below the channel's own error at the equivalent 21 rows
+# (0.1323, the same operators).
+hbsph_run_test(run_incline_paper_n10 2 CHECKS --max err_l2_rel=0.125 --equal status=\"ok\"
+  ARGS -options_file ${FS}/incline.opts -operators paper -t_final 1 -steady_tol 0 -progress_interval 0)
 # Dam break, 10 particles across a, to T = 2 (t = 0.143 s) against Martin & Moyce's first 7 points: the
 # SPH surge leads the measured one (as inviscid computations do: the experiment's gate took time to open),
 # measured deviation -0.033 .. +0.219 in Z (largest at T = 1.83): bound |dZ| <= 0.25.
