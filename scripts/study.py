@@ -891,8 +891,9 @@ def write_poiseuille_doc(a, out, res, meta, docdir):
     lines.append("")
     if conv:
         lines += ["## 1. Convergence", "",
-                  f"The benchmark (`inputs/poiseuille.opts`: {REFERENCE[0]}, theta = {REFERENCE[1]:g}) from rest to steady state "
-                  "(or the end of the run).", "",
+                  f"The benchmark (`inputs/poiseuille.opts -operators paper`: {REFERENCE[0]}, theta = {REFERENCE[1]:g}) from rest to steady state "
+                  "(or the end of the run). The study's own series run the paper's operators; the scene's default since issue 14, "
+                  "the accurate set, is the `accurate` variant below (docs/OPERATORS.md).", "",
                   md_table(["ny", "dx", "L2 rel", "Linf rel", "status", "outcome", "steps", "t reached", "wall (s)"],
                            [[r[0], f(r[1], ".4g"), f(r[2], ".4g"), f(r[3], ".4g"), r[4], r[5], f(r[6]), f(r[7], ".4g"), f(r[8], ".3g")]
                             for r in conv["rows"]]), "",

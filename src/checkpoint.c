@@ -7,7 +7,8 @@
      /owner      cells        the cell -> rank map in cell-id order, so ownership (and summation order) is
                               unchanged (written and read in blocks by all ranks: src/cellmap.c)
      attributes on /particles: "format" (CHECKPOINT_FORMAT), time-stepping, steady-criterion, counter and
-     decomposition state, and what must match on restart (scene, rheology, dim, dx, box, rho0, cells).
+     decomposition state, and what must match on restart (scene, rheology, viscous operators, background
+     pressure, dim, dx, box, rho0, cells).
    Written as name.tmp and renamed when complete: a run killed mid-write leaves the earlier checkpoints
    intact and readable, and earlier checkpoints are never overwritten (one file per step).
 
@@ -19,8 +20,8 @@
    ranks the particles are repartitioned from their positions, and only round-off differs.
 
    A restart file is checked on rank 0 before PETSc reads it (HbsphCheckpointCheck): not readable, not
-   HDF5, not an hbsph checkpoint, another format version, or another scene, rheology, dimension, spacing,
-   box, density or cell grid is refused with a sentence that says which, on every rank. */
+   HDF5, not an hbsph checkpoint, another format version, or another scene, rheology, viscous operators,
+   background pressure, dimension, spacing, box, density or cell grid is refused with a sentence that says which, on every rank. */
 #include <hbsph/hbsph.h>
 #include <petscviewerhdf5.h>
 #include <errno.h>
@@ -29,9 +30,19 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+/* The viscous operators of a run as one string (the checkpoint's "operators" attribute): a restart must
+   continue with the same ones, whatever the scene's default (-operators). */
+static PetscErrorCode OperatorsOf(HbsphSim sim, char *s, size_t len)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(s, len, "-shear_gradient %s -shear_rate %s -visc_operator %s -wall_velocity %s", HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel]));
+  PetscFunctionReturn(0);
+}
+
 /* 3: the steady windows; 4: the kinetic-energy peak of -ke_stop (issue 12); 5: the viscous solver's
-   preconditioner set-ups (the hierarchy's and the latest, issue 13) */
-#define CHECKPOINT_FORMAT "hbsph checkpoint 5"
+   preconditioner set-ups (the hierarchy's and the latest, issue 13); 6: the viscous operators and the
+   background pressure (their defaults depend on the scene since issue 14) */
+#define CHECKPOINT_FORMAT "hbsph checkpoint 6"
 
 /* Read by HbsphCheckpointRead, used by HbsphCheckpointPrimeSolver once the solver exists; the arrays are
    this module's. */
@@ -363,6 +374,12 @@ PetscErrorCode HbsphCheckpointWrite(HbsphSim sim)
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "format", PETSC_STRING, CHECKPOINT_FORMAT));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "scene", PETSC_STRING, sim->scene.name));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "rheology", PETSC_STRING, sim->rheology_name));
+  {
+    char ops[256];
+    PetscCall(OperatorsOf(sim, ops, sizeof(ops)));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "operators", PETSC_STRING, ops));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/particles", "p_background", PETSC_REAL, &sim->eos.p_background));
+  }
   PetscCall(PetscViewerDestroy(&viewer));
   PetscCall(PetscFree(buf));
   PetscCallMPI(MPI_Barrier(sim->comm));
@@ -420,7 +437,8 @@ static PetscErrorCode CheckOnRank0(HbsphSim sim, const char file[], char why[], 
   void       *data;
   hid_t       f;
   htri_t      is;
-  char        format[64], scene[128], rheology[128];
+  char        format[64], scene[128], rheology[128], ops[256], myops[256];
+  PetscReal   pb = 0.0;
   Layout      mine, theirs;
 
   PetscFunctionBeginUser;
@@ -455,11 +473,15 @@ static PetscErrorCode CheckOnRank0(HbsphSim sim, const char file[], char why[], 
       PetscBool ok = PETSC_TRUE;
       for (PetscInt k = 0; k < LAYOUT_ENTRIES; k++) ok = (PetscBool)(ok && AttrReal(f, layout_names[k], LayoutEntry(&theirs, k)));
       ok = (PetscBool)(ok && AttrString(f, "scene", scene, sizeof(scene)) && AttrString(f, "rheology", rheology, sizeof(rheology)));
+      ok = (PetscBool)(ok && AttrString(f, "operators", ops, sizeof(ops)) && AttrReal(f, "p_background", &pb));
+      PetscCall(OperatorsOf(sim, myops, sizeof(myops)));
       if (!ok) PetscCall(PetscSNPrintf(why, len, "is a damaged checkpoint (attributes of /particles missing)"));
       else if (strcmp(scene, sim->scene.name)) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of scene %s: this run is scene %s (-scene)", scene, sim->scene.name));
       else if ((PetscInt)theirs.dim != sim->dim) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of a %dD run: this run is %" PetscInt_FMT "D (-dim)", (int)theirs.dim, sim->dim));
       else if (theirs.record != mine.record) PetscCall(PetscSNPrintf(why, len, "holds %d reals per particle: this hbsph keeps %d (a checkpoint of another hbsph)", (int)theirs.record, (int)mine.record));
       else if (strcmp(rheology, sim->rheology_name)) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of a %s run: this run is %s (-rheology)", rheology, sim->rheology_name));
+      else if (strcmp(ops, myops)) PetscCall(PetscSNPrintf(why, len, "was written with the viscous operators %s: this run has %s (give the same -operators or the four options)", ops, myops));
+      else if (PetscAbsReal(pb - sim->eos.p_background) > 1e-12 * PetscMax(PetscAbsReal(pb), 1.0)) PetscCall(PetscSNPrintf(why, len, "was written with -p_background %g: this run has %g", (double)pb, (double)sim->eos.p_background));
       else if (PetscAbsReal(theirs.dx - mine.dx) > 1e-12 * mine.dx) PetscCall(PetscSNPrintf(why, len, "was written with dx = %g: this run has dx = %g (give the same resolution options, e.g. -ny)", (double)theirs.dx, (double)mine.dx));
       else if (PetscAbsReal(theirs.rho0 - mine.rho0) > 1e-12 * mine.rho0) PetscCall(PetscSNPrintf(why, len, "was written with -rho0 %g: this run has %g (the particles' masses are rho0 dx^d)", (double)theirs.rho0, (double)mine.rho0));
       else {

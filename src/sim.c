@@ -32,7 +32,7 @@ PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
 PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
 {
   char                scene_name[64] = "poiseuille";
-  PetscBool           set, pb_set;
+  PetscBool           set;
   PetscReal           c0 = 0.0, m = 0.0, skin, eta;
 
   PetscFunctionBeginUser;
@@ -51,9 +51,6 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->eos.gamma = 7.0;
   PetscCall(PetscOptionsReal("-eos_gamma", "Tait exponent", "", sim->eos.gamma, &sim->eos.gamma, NULL));
   PetscCheck(sim->eos.gamma >= 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-eos_gamma %g is out of range: allowed >= 1", (double)sim->eos.gamma);
-  sim->eos.p_background = 0.0;
-  PetscCall(PetscOptionsReal("-p_background", "Background pressure (Pa); default 0, or 5% of rho0 c0^2 with operators other than the paper's in scenes without a free surface (the pair shear rate's wall rows need it: docs/OPERATORS.md)", "", sim->eos.p_background, &sim->eos.p_background, &pb_set));
-  CHECK_NONNEG("-p_background", sim->eos.p_background);
 
   PetscCall(PetscStrncpy(sim->rheology_name, "herschel_bulkley", sizeof(sim->rheology_name)));
   PetscCall(PetscOptionsFList("-rheology", "Rheology model", "", HbsphRheologyList, sim->rheology_name, sim->rheology_name, sizeof(sim->rheology_name), NULL));
@@ -175,7 +172,7 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(HbsphSceneSetFromOptions(sim, scene_name));
 
   /* Options whose defaults the scene sets */
-  PetscOptionsBegin(sim->comm, NULL, "hbsph: terms the scene asked for (defaults per scene)", "hbsph");
+  PetscOptionsBegin(sim->comm, NULL, "hbsph: operators and terms (defaults per scene)", "hbsph");
   /* The operators (docs/OPERATORS.md): the scene sets the default of -operators, -operators those of the four
      options after it. */
   sim->operators = sim->scene.operators;
@@ -220,7 +217,6 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
     PetscCheck(!set || (sim->ke_stop > 0.0 && sim->ke_stop < 1.0), sim->comm, PETSC_ERR_USER_INPUT, "-ke_stop %g is out of range: allowed (0, 1)", (double)sim->ke_stop);
   }
   PetscOptionsEnd();
-  PetscCheck(!sim->terms.free_surface || sim->eos.p_background == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-p_background %g is out of range for scene %s, which has a free surface: allowed 0 (the pressure at a free surface is zero)", (double)sim->eos.p_background, sim->scene.name);
   sim->ke_peak = 0.0;
   sim->t_rest  = -1.0;
   if (sim->scene.configure) PetscCall(sim->scene.configure(sim));
@@ -229,11 +225,17 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->kernel = HbsphKernelCreate(sim->dim, sim->h);
   sim->eta2   = (eta * sim->h) * (eta * sim->h);
   sim->eos.c0 = c0 > 0.0 ? c0 : 10.0 * PetscMax(sim->scene.u_ref, 0.1);
-  /* Operators other than the paper's need a background pressure where nothing fixes the pressure's level:
-     without it, on the 11-row benchmark the first fluid row next to each wall buckles from t = 8 s (growth
-     2.5 /s) with the pair shear rate; with 5% of rho0 c0^2 it stays flat to t = 40 s (1% of it only
-     delays the buckling to t = 14 s). A free surface fixes p = 0 there. */
-  if (!pb_set && !HbsphOperatorsArePaper(sim) && !sim->terms.free_surface) sim->eos.p_background = HBSPH_P_BACKGROUND_FRACTION * sim->eos.rho0 * sim->eos.c0 * sim->eos.c0;
+  /* The background pressure, read once c0 is known (-help shows this run's default). Operators other than
+     the paper's need one where nothing fixes the pressure's level: without it, on the 11-row benchmark the
+     first fluid row next to each wall buckles from t = 8 s (growth 2.5 /s) with the pair shear rate; with
+     5% of rho0 c0^2 it stays flat to t = 40 s (1% of it only delays the buckling to t = 14 s). A free
+     surface fixes p = 0 there. */
+  sim->eos.p_background = !HbsphOperatorsArePaper(sim) && !sim->terms.free_surface ? HBSPH_P_BACKGROUND_FRACTION * sim->eos.rho0 * sim->eos.c0 * sim->eos.c0 : 0.0;
+  PetscOptionsBegin(sim->comm, NULL, "hbsph: equation of state (defaults per scene and operators)", "hbsph");
+  PetscCall(PetscOptionsReal("-p_background", "Background pressure (Pa); default 0, or 5% of rho0 c0^2 with operators other than the paper's in scenes without a free surface (the pair shear rate's wall rows need it: docs/OPERATORS.md)", "", sim->eos.p_background, &sim->eos.p_background, NULL));
+  PetscOptionsEnd();
+  CHECK_NONNEG("-p_background", sim->eos.p_background);
+  PetscCheck(!sim->terms.free_surface || sim->eos.p_background == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-p_background %g is out of range for scene %s, which has a free surface: allowed 0 (the pressure at a free surface is zero)", (double)sim->eos.p_background, sim->scene.name);
   PetscCheck(sim->wall_vel == HBSPH_WALL_VEL_ZERO || (sim->terms.walls && sim->scene.wall_surface), sim->comm, PETSC_ERR_USER_INPUT, "-wall_velocity %s needs a scene with walls; scene %s has none", HbsphWallVelocities[sim->wall_vel], sim->scene.name);
   sim->need_R = (PetscBool)(sim->shear_gradient != HBSPH_GRADIENT_SPH || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
   PetscFunctionReturn(0);

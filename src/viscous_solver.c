@@ -429,8 +429,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     DM dm;
     PetscCall(DMShellCreate(sim->comm, &dm));
     PetscCall(DMShellSetGlobalVector(dm, vs->U));
-    PetscCall(SNESSetDM(vs->snes, dm));
-    if (npc) PetscCall(SNESSetDM(npc, dm));
+    PetscCall(SNESSetDM(vs->snes, dm)); /* and to the nonlinear preconditioner and the KSP */
     PetscCall(DMDestroy(&dm));
   }
   PetscCall(SNESSetFunction(vs->snes, NULL, FormFunction, vs));
@@ -518,15 +517,16 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   v->cont_factor = 10.0;
   PetscCall(PetscOptionsReal("-visc_continuation_factor", "Ratio of the regularisation shear rates of consecutive continuation stages", "", v->cont_factor, &v->cont_factor, NULL));
   PetscCheck(v->cont_factor > 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_continuation_factor %g is out of range: allowed > 1", (double)v->cont_factor);
-  /* Picard after a failed Newton solve: the newton preset only, whose Jacobian (exact, or matrix-free with the
-     operator options) is not the Picard matrix (the other presets' outer Jacobian is the Picard matrix, the
-     jfnk preset's a matrix-free operator built on it, or unused) */
+  /* Picard after a failed Newton solve: the newton preset, whose Jacobian is the exact one (the paper's
+     operators) or matrix-free (the operator options), not the Picard matrix itself (-visc_jacobian picard
+     with the paper's operators: the fall-back would repeat the same iteration). The jfnk preset is left as
+     it was (the former newton, kept for comparison). */
   {
-    const PetscBool newton = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON);
+    const PetscBool newton = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON && !(v->jtype == HBSPH_VISC_JACOBIAN_PICARD && HbsphOperatorsArePaper(sim)));
     v->picard_fallback     = newton ? 1000 : 0;
-    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton: after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
+    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton (not with -visc_jacobian picard and the paper's operators): after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
     PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
-    PetscCheck(v->picard_fallback == 0 || newton, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton: allowed 0 here", v->picard_fallback);
+    PetscCheck(v->picard_fallback == 0 || newton, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton with a Jacobian other than the Picard matrix: allowed 0 here", v->picard_fallback);
   }
   PetscOptionsEnd();
   PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype != HBSPH_VISC_JACOBIAN_PICARD), &v->jac));
@@ -713,14 +713,15 @@ static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *co
   PetscFunctionReturn(0);
 }
 
-/* Picard fall-back (-visc_picard_fallback): after Newton and its continuation have
-   failed, Picard iterations (the Picard matrix as the Jacobian, the l2 line search) from the initial guess. Newton
-   can stall in a local minimum of ||F|| that is not a root: the viscous operator with particle viscosities
-   is not the gradient of a convex dissipation, and at a yield event (a layer at the plug's edge yielding in
-   one step) the root lies far from the old state. Picard's steps do not follow ||F|| downhill and get there
-   (the l2 line search only scales each to the least ||F|| along it; docs/RESULTS.md "Bingham cavity": 482 iterations where Newton stalled). With the operator options the
-   Newton step is matrix-free and the fall-back the same. The SNES's Jacobian, line search and iteration
-   limit are restored afterwards. */
+/* Picard fall-back (-visc_picard_fallback): after Newton and its continuation have failed, Picard
+   iterations (the Picard matrix as the Jacobian, the l2 line search) from the initial guess. Newton can
+   stall in a local minimum of ||F|| that is not a root: the viscous operator with particle viscosities is
+   not the gradient of a convex dissipation, and at a yield event (a layer at the plug's edge yielding in
+   one step) the root lies far from the old state. Picard's steps do not follow ||F|| downhill and get
+   there (docs/RESULTS.md "Bingham cavity": 482 full-step iterations where Newton stalled; the l2 line
+   search only scales each step to the least ||F|| along it). With the operator options the Newton step
+   is matrix-free and the fall-back the same. The SNES's Jacobian, line search and iteration limit are
+   restored afterwards. */
 static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *converged)
 {
   SNESLineSearch     ls;

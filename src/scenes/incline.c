@@ -186,6 +186,6 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Incline(HbsphSim sim, HbsphScene *s
   sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .body_force = PETSC_TRUE, .viscosity = PETSC_TRUE, .walls = PETSC_TRUE, .free_surface = PETSC_TRUE};
   /* against the closed form 0.81% / 0.26% at 10 / 20 rows, the paper operators' 11.6% / 3.1% (docs/OPERATORS.md
      "Defaults per scene"); the free surface fixes the pressure's level (no background pressure) */
-  sim->scene.operators = HBSPH_OPERATORS_ACCURATE;
+  scene->operators = HBSPH_OPERATORS_ACCURATE;
   PetscFunctionReturn(0);
 }

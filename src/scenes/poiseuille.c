@@ -140,7 +140,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   for (PetscInt k = 0; k < HBSPH_MAX_DIM; k++) sim->body[k] = 0.0;
   sim->body[0]            = s->G / sim->eos.rho0;
   sim->terms = (HbsphTerms){.continuity = PETSC_TRUE, .delta_sph = PETSC_TRUE, .pressure = PETSC_TRUE, .body_force = (PetscBool)(s->G > 0.0), .viscosity = PETSC_TRUE, .walls = PETSC_TRUE};
-  /* 0.78% / 0.19% at 21 / 41 rows against the paper operators' 13% / 3.4%, stable at 11 rows with the
+  /* 0.75% / 0.18% at 21 / 41 rows against the paper operators' 13% / 3.4%, stable at 11 rows with the
      background pressure it brings (docs/OPERATORS.md "Defaults per scene") */
   scene->operators = HBSPH_OPERATORS_ACCURATE;
   if (s->U != 0.0 && s->G != 0.0 && strcmp(sim->rheology_name, "newtonian")) scene->exact = NULL; /* no closed form */

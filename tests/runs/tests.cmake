@@ -117,15 +117,16 @@ foreach(c "accurate_ny11:--ny 11 --operators accurate:-ny 11 -operators accurate
   set_tests_properties(mpi_lattice_steady_${tag} PROPERTIES FIXTURES_REQUIRED lattice_${tag})
 endforeach()
 # The whole run with the accurate operators at 11 rows (to t = 3, where the error has settled: 0.0196-0.0210
-# from t = 2.3 to 10): against the exact profile (the model gives 0.0190; measured 0.0211: bound 0.025) and
+# from t = 2.3 to 10; with the background pressure they bring since issue 14's defaults 0.0210 at t = 3.2
+# and 0.0198-0.0217 to t = 40): against the exact profile (the model gives 0.0190; measured 0.0211: bound 0.025) and
 # the model row by row (measured 3.5e-3 of u_max, from the particles' motion and weak compressibility, which
 # the sharp plug feels more than the paper's operators (5.2e-4); 8e-4 at 21 rows: bound 5e-3).
 hbsph_run_test(run_hb_accurate_ny11 2 CHECKS --max err_l2_rel=0.025 --equal status=\"ok\" --equal operators=\"accurate\"
   --lattice ${HBSPH_RUN_OUT}/lattice_accurate_ny11.csv 5e-3
   ARGS ${BENCH} -ny 11 -operators accurate -t_final 3 -steady_tol 0 FIXTURES_REQUIRED lattice_accurate_ny11)
 # Newtonian channel with the accurate operators: exact on the lattice (the model: 1e-14); the run's floor
-# from weak compressibility and the particles' motion: measured 5.9e-4 at 21 rows (paper's operators 0.027,
-# Morris walls 0.0054): bound 1e-3.
+# from weak compressibility and the particles' motion: measured 5.9e-4 at 21 rows, 4.1e-4 with the
+# background pressure they bring since issue 14 (paper's operators 0.027, Morris walls 0.0054): bound 1e-3.
 hbsph_run_test(run_newtonian_accurate_ny21 2 CHECKS --max err_l2_rel=1e-3 --equal steady=true
   ARGS ${BENCH} -ny 21 -rheology newtonian -operators accurate)
 # The scene's defaults (no -operators): the accurate set with its background pressure, 5% of rho0 c0^2 =
@@ -252,7 +253,7 @@ hbsph_restart_test(restart_1to2_ranks CHECK --ranks 1 --restart-ranks 2 --steps 
 
 # A restart file that cannot continue this run is refused with a sentence that says why (rank 0 reads it,
 # every rank refuses): not a file, not HDF5, a snapshot, HDF5 without /particles, another dimension,
-# resolution, rheology, density or cell grid.
+# resolution, rheology, viscous operators, background pressure, density or cell grid.
 hbsph_run_test(restart_source 2 ARGS ${BENCH} -ny 11 -max_steps 4 -checkpoint_interval 4 FIXTURES_SETUP restart_src)
 set(CKPT ${HBSPH_RUN_OUT}/restart_source/checkpoint_00000004.h5)
 set(SNAP ${HBSPH_RUN_OUT}/restart_source/snap_000000.h5)
@@ -270,6 +271,11 @@ hbsph_run_test(bad_restart_dim 2 CHECKS "--fail=is a checkpoint of a 2D run: thi
 hbsph_run_test(bad_restart_resolution 2 CHECKS "--fail=was written with dx = 0\\.05: this run has dx = 0\\.0416667" ARGS ${BENCH} -ny 13 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 hbsph_run_test(bad_restart_rheology 2 CHECKS "--fail=is a checkpoint of a herschel_bulkley run: this run is bingham \\(-rheology\\)" ARGS ${BENCH} -ny 11 -rheology bingham -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 hbsph_run_test(bad_restart_rho0 2 CHECKS "--fail=was written with -rho0 1: this run has 2" ARGS ${BENCH} -ny 11 -rho0 2 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+# ... other viscous operators or another background pressure: the checkpoint (the paper's operators) restarted
+# with the scene's defaults (the accurate set and its background pressure) or another -p_background
+hbsph_run_test(bad_restart_operators 2 CHECKS "--fail=was written with the viscous operators -shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero: this run has -shear_gradient corrected"
+  ARGS ${BENCH_DEFAULT} -ny 11 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+hbsph_run_test(bad_restart_p_background 2 CHECKS "--fail=was written with -p_background 0: this run has 1" ARGS ${BENCH} -ny 11 -p_background 1 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 hbsph_run_test(bad_restart_skin 2 CHECKS "--fail=cells of the interaction reach: this run has .*give the same -skin" ARGS ${BENCH} -ny 11 -skin 3 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 # A restart with another viscous solver than the writer's (newton, the exact Jacobian) builds its own
 # preconditioner instead of replaying the writer's set-ups (it failed: "The exact Jacobian was not set up").
@@ -389,7 +395,7 @@ hbsph_run_test(cavity_bingham_n12 2 CHECKS --equal steady=true --equal status=\"
 set(CAVB16 -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 16 -max_steps 700)
 hbsph_run_test(cavity_bingham_picard_fallback 2 CHECKS --equal status=\"ok\" --equal solves=700 --min picard_fallbacks=1 ARGS ${CAVB16})
 hbsph_run_test(bad_picard_fallback 2 CHECKS "--fail=-visc_picard_fallback -1: allowed >= 0" ARGS ${BENCH} -visc_picard_fallback -1)
-hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs -visc_solver newton: allowed 0 here" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
+hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs -visc_solver newton with a Jacobian other than the Picard matrix: allowed 0 here" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
 hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
 hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)
