@@ -8,9 +8,6 @@
 # / (neighbour pairs of its rows x passes)), with the passes of each function, and
 # `callgrind step instructions_per_particle_step <N>`.
 set -euo pipefail
-# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
-# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
-OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build}
 source scripts/bench_env.sh

@@ -8,9 +8,6 @@
 # Environment: NY (81), LX1 (0.6125: 98 columns, 8,526 particles), LX2 (1.8375: 294 columns, 25,578),
 #   STEPS (20), OUT (results/bench_memory).
 set -euo pipefail
-# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
-# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
-OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build-study}
 source scripts/bench_env.sh

@@ -16,9 +16,6 @@
 # Writes OUT/<scheme>_np<N>/ (the runs), OUT/<scheme>_np<N>.log_view.txt, OUT/core.txt, OUT/phases.md and
 # phases.csv. Run it alone: the timings mean something only when nothing else runs on the cores.
 set -euo pipefail
-# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
-# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
-OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build-study}
 source scripts/bench_env.sh

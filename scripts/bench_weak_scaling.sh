@@ -20,9 +20,6 @@
 #   `weak np <N> particles <n> map_bytes_per_rank <b> replicated_map_bytes <b> petscmalloc_per_rank_min <b> petscmalloc_per_rank_max <b>
 #    memory_per_rank <b> messages_per_rank_per_step <m>`
 set -euo pipefail
-# the viscous operators (-operators): paper, those of the figures in README.md and docs/RESULTS.md; accurate,
-# the poiseuille scene's default since issue 14 (about 1.7 times the instructions per step)
-OPERATORS=${OPERATORS:-paper}
 cd "$(dirname "$0")/.."
 BENCH_BUILD=${1:-build}
 source scripts/bench_env.sh

@@ -434,14 +434,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
   }
   PetscCall(SNESSetFunction(vs->snes, NULL, FormFunction, vs));
   PetscCall(SNESSetJacobian(vs->snes, vs->J, A, FormJacobian, vs));
-  if (npc) {
-    /* the preconditioner's residual vector, of the new layout too */
-    Vec f;
-    PetscCall(VecDuplicate(vs->U, &f));
-    PetscCall(SNESSetFunction(npc, f, FormFunction, vs));
-    PetscCall(VecDestroy(&f));
-    PetscCall(SNESSetJacobian(npc, A, A, FormJacobian, vs));
-  }
+  if (npc) PetscCall(SNESSetJacobian(npc, A, A, FormJacobian, vs));
   PetscCall(VecDestroy(&vs->xs));
   PetscCall(VecDestroy(&vs->ys));
   PetscCall(KSPDestroy(&vs->ksps));

@@ -11,18 +11,12 @@ function(hbsph_unit_test name source)
 endfunction()
 
 # hbsph_mpi_test(name source nranks [args...]): an MPI test program run on nranks.
-# The tests of the terms pin the paper's operators (-operators paper) unless their arguments choose others (a
-# later option wins); the poiseuille scene's default is the accurate set (docs/OPERATORS.md).
 function(hbsph_mpi_test name source nranks)
   if(NOT TARGET ${name}_exe)
     add_executable(${name}_exe ${source})
     target_link_libraries(${name}_exe PRIVATE hbsph_core PkgConfig::CMOCKA)
   endif()
-  set(ops "")
-  if(source MATCHES "test_terms|test_free_surface") # the tests that set up a whole simulation
-    set(ops -operators paper)
-  endif()
-  add_test(NAME ${name} COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${nranks} ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}_exe> ${MPIEXEC_POSTFLAGS} ${ops} ${ARGN})
+  add_test(NAME ${name} COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${nranks} ${MPIEXEC_PREFLAGS} $<TARGET_FILE:${name}_exe> ${MPIEXEC_POSTFLAGS} ${ARGN})
   set_tests_properties(${name} PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS ${nranks}
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_btl=self,vader,tcp;OMPI_MCA_btl_vader_single_copy_mechanism=none")
 endfunction()

@@ -563,8 +563,10 @@ int main(int argc, char **argv)
         PetscCall(PetscOptionsHasName(NULL, NULL, ops[k], &set));
         if (set) paper = PETSC_FALSE;
       }
-      /* -operators paper is what tests/CMakeLists.txt passes unless a test chooses others */
-      PetscCall(PetscOptionsGetString(NULL, NULL, "-operators", set_name, sizeof set_name, NULL));
+      /* the paper's operators unless the test chooses others (the poiseuille scene's default is the
+         accurate set) */
+      PetscCall(PetscOptionsGetString(NULL, NULL, "-operators", set_name, sizeof set_name, &set));
+      if (!set) PetscCall(PetscOptionsInsertString(NULL, "-operators paper"));
       if (strcmp(set_name, "paper")) paper = PETSC_FALSE;
       PetscCall(PetscOptionsGetString(NULL, NULL, "-wall_velocity", wv, sizeof wv, NULL));
       PetscCall(PetscStrInList(wv, "zero,morris", ',', &set));
