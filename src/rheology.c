@@ -77,7 +77,7 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphS
 
 /* The operator options (any but the paper's): the velocity gradient G_i = S_i R_i of operators.h (kept in
    P->G), and the shear rate and viscosity of the owned fluid particles. */
-HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *Gout, PetscBool viscosity)
+HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *Gdst, PetscReal *Gout, PetscBool viscosity)
 {
   HbsphParticles *P = sim->P;
 
@@ -95,7 +95,7 @@ HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const Pet
       HbsphGradientAdd(d, P->vol[j], F, rij, du, S);
     }
     HbsphGradientApply(d, S, sim->need_R ? &P->R[i * d * d] : NULL, G);
-    for (PetscInt k = 0; k < d * d; k++) P->G[i * d * d + k] = G[k];
+    for (PetscInt k = 0; k < d * d; k++) Gdst[i * d * d + k] = G[k];
     if (Gout)
       for (PetscInt k = 0; k < d * d; k++) Gout[i * d * d + k] = G[k];
     if (viscosity) {
@@ -129,6 +129,23 @@ HBSPH_INLINE void DeconvolveLoop(const PetscInt d, HbsphSim sim)
   }
 }
 
+/* The velocity gradients G (d x d per local particle) of the operator options (not the paper's) of the
+   velocity field u (owned + ghosts, halo current): G_i = S_i R_i for the owned fluid, zero for the owned
+   walls, then the halo. Linear in u: of a direction whose walls' entries are zero, it is the change of the
+   gradients along it (the exact Jacobian's product, viscous_jacobian.c). */
+PetscErrorCode HbsphComputeVelocityGradient(HbsphSim sim, const PetscReal *u, PetscReal *G)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+
+  PetscFunctionBeginUser;
+  PetscCheck(!HbsphOperatorsArePaper(sim), sim->comm, PETSC_ERR_ARG_WRONGSTATE, "HbsphComputeVelocityGradient serves the operator options");
+  HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, G, NULL, PETSC_FALSE);
+  PetscCall(PetscArrayzero(&G[P->n_fluid * d * d], (P->n_owned - P->n_fluid) * d * d));
+  PetscCall(HbsphHaloUpdate(sim->D, P, G, d * d));
+  PetscFunctionReturn(0);
+}
+
 /* Shear rate and viscosity of owned fluid particles from the velocity field u (owned + ghosts, halo
    current); mu is then refreshed on the ghosts. If G is given, the velocity gradients are kept there
    (dim*dim per owned fluid particle). */
@@ -140,12 +157,12 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
   if (sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED) {
-    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, Gout, PETSC_FALSE);
+    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, P->G, Gout, PETSC_FALSE);
     PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d)); /* <G> reads the neighbours' gradients */
     HBSPH_DIM_DISPATCH(d, DeconvolveLoop, sim);
     if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->Gs, d * d));
   } else if (!HbsphOperatorsArePaper(sim)) {
-    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, Gout, PETSC_TRUE);
+    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, P->G, Gout, PETSC_TRUE);
     if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d));
   } else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, sim, u, Gout);
   else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, sim, u, Gout);

@@ -12,7 +12,18 @@
    E), c_ij (the columns of C) and the Shepard weights of the walls (S); a product with it is three light
    passes over the pairs with halo refreshes in between (E x, the wall average of S, C z) plus As x, and no
    residual evaluation. Its two-ring product is assembled on request (HbsphViscousJacobianGetAssembled) for
-   tests and -snes_test_jacobian. */
+   tests and -snes_test_jacobian.
+   The operator options with the pair shear rate (HbsphOperatorsHaveExactJacobian) have an exact Jacobian of
+   their own: with frozen pair viscosities the residual is linear, its matrix the Picard matrix (ctest
+   mpi_terms_accurate_*), and the pair viscosity adds
+     dF_i = -theta dt w_i sum_j K_ij w_ij (d mu/d gd)_ij (d gd_ij/d G_ij : dG_ij) du_ij
+            [+ theta dt w_i (d mu/d gd)_i (d gd_i/d G_i : dG_i) G_i s1_i, -visc_operator consistent],
+   dG_ij the change of the pair's midpoint gradient, a linear function of the changes of u_i, u_j, G_i and
+   G_j (HbsphViscousPairKinematics), dG_i = dS_i R_i of the change of u over i's neighbours: the two-ring
+   stencil, applied as a product without assembling it. Kept per pair: K_ij w_ij (d mu/d gd)_ij; per
+   particle the velocity and gradients of the linearisation point; a product is As x, one pass for the
+   gradients of x, two halo refreshes (x and its gradients), and one pass over the pairs (no pow(), no
+   residual); for a Newtonian fluid (every coefficient zero) As x alone. */
 #include <hbsph/viscous_terms.h>
 #include <hbsph/shear.h>
 #include <hbsph/viscous_linear.h>
@@ -34,6 +45,10 @@ struct _n_HbsphViscousJacobian {
   PetscReal *dmu;           /* per fluid particle */
   PetscReal *s;             /* per pair of the wall rows: Shepard weight of the fluid neighbour */
   PetscReal *xw, *zw;       /* work: a velocity direction (d per local particle) and the viscosity change it makes (1 per local particle) */
+  /* the exact Jacobian of the operator options (ops): per pair of the fluid rows K_ij w_ij (d mu/d gd)_ij;
+     per local particle the linearisation point's velocity and gradients, and the gradients of a direction */
+  PetscBool  ops, ops_viscous; /* ops_viscous: some pair viscosity depends on the shear rate (on any rank) */
+  PetscReal *gq, *ulin, *Glin, *dG;
   PetscInt   cap_pairs, cap_local;
   PetscBool  merged; /* some row lists a neighbour twice (two periodic images in reach): the product takes A x from As */
 };
@@ -44,6 +59,7 @@ PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphVi
   PetscCall(PetscNew(jac));
   (*jac)->sim   = sim;
   (*jac)->exact = exact;
+  (*jac)->ops   = (PetscBool)(exact && !HbsphOperatorsArePaper(sim));
   PetscFunctionReturn(0);
 }
 
@@ -67,6 +83,7 @@ PetscErrorCode HbsphViscousJacobianDestroy(HbsphViscousJacobian *jac)
   PetscCall(PetscFree2(J->slot, J->sdiag));
   PetscCall(PetscFree3(J->e, J->c, J->s));
   PetscCall(PetscFree5(J->eself, J->cself, J->dmu, J->xw, J->zw));
+  PetscCall(PetscFree4(J->gq, J->ulin, J->Glin, J->dG));
   PetscCall(PetscFree(*jac));
   PetscFunctionReturn(0);
 }
@@ -119,8 +136,12 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
     PetscCall(PetscFree2(jac->slot, jac->sdiag));
     PetscCall(PetscFree3(jac->e, jac->c, jac->s));
     PetscCall(PetscFree5(jac->eself, jac->cself, jac->dmu, jac->xw, jac->zw));
+    PetscCall(PetscFree4(jac->gq, jac->ulin, jac->Glin, jac->dG));
     PetscCall(PetscMalloc2(jac->cap_pairs, &jac->slot, jac->cap_local, &jac->sdiag));
-    if (jac->exact) {
+    if (jac->ops) {
+      PetscCall(PetscMalloc4(jac->cap_pairs, &jac->gq, d * jac->cap_local, &jac->ulin, d * d * jac->cap_local, &jac->Glin, d * d * jac->cap_local, &jac->dG));
+      PetscCall(PetscMalloc5(1, &jac->eself, 1, &jac->cself, jac->cap_local, &jac->dmu, d * jac->cap_local, &jac->xw, 1, &jac->zw));
+    } else if (jac->exact) {
       PetscCall(PetscMalloc3(d * jac->cap_pairs, &jac->e, d * jac->cap_pairs, &jac->c, jac->cap_pairs, &jac->s));
       PetscCall(PetscMalloc5(d * jac->cap_local, &jac->eself, d * jac->cap_local, &jac->cself, jac->cap_local, &jac->dmu, d * jac->cap_local, &jac->xw, jac->cap_local, &jac->zw));
     }
@@ -279,7 +300,7 @@ static inline void PicardSlotAdd(HbsphViscousJacobian jac, PetscInt sl, PetscRea
    the residual holds G_i tau'_i, tau'_i = -sum_walls c_ij v_ij + theta dt w_i mu_i s1_i, which is
    sum_j du0_ij V_j (grad_i W_ij . R_i tau'_i) with du0 the differences without the G_i v terms. With frozen
    viscosities the residual is then exactly F(u) = (As (x) I) u - W b - g (ctest mpi_terms_accurate_*). */
-HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac)
+HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac, PetscReal *gq)
 {
   HbsphSim        sim  = jac->sim;
   HbsphParticles *P    = sim->P;
@@ -293,6 +314,7 @@ HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac
       HbsphViscousPairTerm t;
       HbsphViscousPair(d, sim, i, q, P->u, &t);
       const PetscReal c = tdt * w * t.c;
+      if (gq) gq[q] = t.kw * t.dmu;
       if (t.fluid) {
         diag += c;
         PicardSlotAdd(jac, jac->slot[q], -c);
@@ -331,7 +353,7 @@ PetscErrorCode HbsphViscousJacobianAssemblePicard(HbsphViscousJacobian jac)
   PetscCall(PetscArrayzero(jac->av, jac->ai[jac->sim->P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[jac->sim->P->n_fluid]));
   if (HbsphOperatorsArePaper(jac->sim)) HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoop, jac);
-  else HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoopOperators, jac);
+  else HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoopOperators, jac, NULL);
   PetscCall(BumpState(jac->As));
   PetscCall(BumpState(jac->A));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
@@ -408,11 +430,48 @@ HBSPH_INLINE void ExactLoop(const PetscInt d, HbsphViscousJacobian jac, const Pe
   }
 }
 
+/* The operator options' exact Jacobian at the current velocity (P->u with its halo, the gradients P->G and
+   shear rates of that velocity): the Picard matrix with K_ij w_ij (d mu/d gd)_ij per pair in one pass, and
+   the linearisation point kept (the residuals of a line search overwrite P). */
+static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac)
+{
+  HbsphSim        sim = jac->sim;
+  HbsphParticles *P   = sim->P;
+  const PetscInt  d = P->dim, nloc = P->n_owned + P->n_ghost;
+
+  PetscFunctionBeginUser;
+  PetscCall(RefreshSlots(jac));
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
+  PetscCall(PetscArrayzero(jac->av, jac->ai[P->n_fluid]));
+  PetscCall(PetscArrayzero(jac->ov, jac->oi[P->n_fluid]));
+  HBSPH_DIM_DISPATCH(d, PicardLoopOperators, jac, jac->gq);
+  if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) {
+    PetscReal mu;
+    for (PetscInt i = 0; i < P->n_fluid; i++) sim->mu_fn(&sim->rheo, P->gd[i], &mu, &jac->dmu[i]);
+  }
+  {
+    PetscBool any = PETSC_FALSE;
+    for (PetscInt q = 0; q < sim->N->offset[P->n_fluid] && !any; q++) any = (PetscBool)(jac->gq[q] != 0.0);
+    for (PetscInt i = 0; i < P->n_fluid && !any && sim->visc_op == HBSPH_VISC_OP_CONSISTENT; i++) any = (PetscBool)(jac->dmu[i] != 0.0);
+    PetscCallMPI(MPIU_Allreduce(&any, &jac->ops_viscous, 1, MPIU_BOOL, MPI_LOR, sim->comm));
+  }
+  PetscCall(PetscArraycpy(jac->ulin, P->u, nloc * d));
+  PetscCall(PetscArraycpy(jac->Glin, P->G, nloc * d * d));
+  PetscCall(BumpState(jac->As));
+  PetscCall(BumpState(jac->A));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
+  PetscFunctionReturn(0);
+}
+
 /* The Picard matrix and the exact Jacobian's coefficients (replaces HbsphViscousJacobianAssemblePicard). */
 PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const PetscReal *G)
 {
   PetscFunctionBeginUser;
   PetscCheck(jac->exact, jac->sim->comm, PETSC_ERR_ARG_WRONGSTATE, "The exact Jacobian was not set up");
+  if (jac->ops) {
+    PetscCall(AssembleExactOperators(jac));
+    PetscFunctionReturn(0);
+  }
   PetscCall(RefreshSlots(jac));
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
   {
@@ -475,6 +534,79 @@ HBSPH_INLINE void ViscosityChangeLoop(const PetscInt d, HbsphViscousJacobian jac
   }
 }
 
+/* The change of the shear rate gd = sqrt(2 D:D) of the gradient G along dG: 2 D:dG / gd (zero at gd = 0,
+   where gd is not differentiable; HbsphShearRateDerivative's, with one division) */
+static inline PetscReal ShearRateChange(PetscInt d, const PetscReal *G, const PetscReal *dG)
+{
+  PetscReal dd = 0.0, s = 0.0;
+  for (PetscInt a = 0; a < d; a++)
+    for (PetscInt b = 0; b < d; b++) {
+      const PetscReal D = 0.5 * (G[a * d + b] + G[b * d + a]);
+      dd += D * D;
+      s += D * dG[a * d + b];
+    }
+  return dd > 0.0 ? 2.0 * s / PetscSqrtReal(2.0 * dd) : 0.0;
+}
+
+/* y += the pair viscosities' part of J x (the operator options; xw, dG: the direction and its gradients,
+   halo current): -theta dt w_i [sum_j gq_ij (d gd_ij/d G_ij : dG_ij) du_ij - dmu_i (d gd_i/d G_i : dG_i) G_i s1_i]
+   at the linearisation point (ulin, Glin). */
+HBSPH_INLINE void OperatorsViscosityChangeLoop(const PetscInt d, HbsphViscousJacobian jac, PetscScalar *y)
+{
+  HbsphSim        sim        = jac->sim;
+  HbsphParticles *P          = sim->P;
+  const PetscReal tdt        = sim->theta * sim->dt;
+  const PetscBool consistent = (PetscBool)(sim->visc_op == HBSPH_VISC_OP_CONSISTENT);
+
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    const PetscReal w             = P->rho[i] / sim->eos.rho0;
+    PetscReal       t[HBSPH_MAX_DIM] = {0, 0, 0};
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) { /* the pairs within the support */
+      const PetscInt j = sim->N->idx[q];
+      if (jac->gq[q] == 0.0) continue; /* a Newtonian pair, or one on the regularisation's flat part */
+      HbsphViscousPairTerm tl, tx;
+      PetscReal            rij[HBSPH_MAX_DIM], Gq[HBSPH_MAX_DIM * HBSPH_MAX_DIM], dGq[HBSPH_MAX_DIM * HBSPH_MAX_DIM];
+      const PetscReal      r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+      HbsphViscousPairKinematics(d, sim, i, j, rij, r2, jac->ulin, jac->Glin, jac->Glin, &tl, Gq);
+      HbsphViscousPairKinematics(d, sim, i, j, rij, r2, jac->xw, jac->dG, jac->dG, &tx, dGq);
+      const PetscReal g = jac->gq[q] * ShearRateChange(d, Gq, dGq);
+      for (PetscInt a = 0; a < d; a++) t[a] += g * tl.du[a];
+    }
+    if (consistent) {
+      const PetscReal *Gi = &jac->Glin[i * d * d], *s1 = &P->s1[i * d];
+      const PetscReal  dgd = ShearRateChange(d, Gi, &jac->dG[i * d * d]);
+      for (PetscInt a = 0; a < d; a++)
+        for (PetscInt b = 0; b < d; b++) t[a] -= jac->dmu[i] * dgd * Gi[a * d + b] * s1[b];
+    }
+    for (PetscInt a = 0; a < d; a++) y[i * d + a] -= tdt * w * t[a];
+  }
+}
+
+/* The operator options' J x = (As (x) I) x + the pair viscosities' part: the direction with its halo (the
+   walls' entries zero: their velocity is prescribed), its gradients, one pass over the pairs. */
+static PetscErrorCode OperatorsMult(HbsphViscousJacobian jac, Vec x, Vec y)
+{
+  HbsphSim           sim = jac->sim;
+  HbsphParticles    *P   = sim->P;
+  const PetscInt     d   = P->dim;
+  const PetscScalar *xa;
+  PetscScalar       *ya;
+
+  PetscFunctionBeginUser;
+  PetscCall(MatMult(jac->A, x, y));
+  if (!jac->ops_viscous) PetscFunctionReturn(0); /* a Newtonian fluid: the Picard matrix is the Jacobian */
+  PetscCall(VecGetArrayRead(x, &xa));
+  PetscCall(PetscArraycpy(jac->xw, xa, P->n_fluid * d));
+  PetscCall(VecRestoreArrayRead(x, &xa));
+  PetscCall(PetscArrayzero(&jac->xw[P->n_fluid * d], (P->n_owned - P->n_fluid) * d));
+  PetscCall(HbsphHaloUpdate(sim->D, P, jac->xw, d));
+  PetscCall(HbsphComputeVelocityGradient(sim, jac->xw, jac->dG));
+  PetscCall(VecGetArray(y, &ya));
+  HBSPH_DIM_DISPATCH(d, OperatorsViscosityChangeLoop, jac, ya);
+  PetscCall(VecRestoreArray(y, &ya));
+  PetscFunctionReturn(0);
+}
+
 /* y = J x = A x + C S diag(dmu) E x: three passes over the pairs, with a halo refresh before each */
 PetscErrorCode HbsphViscousJacobianMult(HbsphViscousJacobian jac, Vec x, Vec y)
 {
@@ -486,6 +618,10 @@ PetscErrorCode HbsphViscousJacobianMult(HbsphViscousJacobian jac, Vec x, Vec y)
   PetscScalar       *ya;
 
   PetscFunctionBeginUser;
+  if (jac->ops) {
+    PetscCall(OperatorsMult(jac, x, y));
+    PetscFunctionReturn(0);
+  }
   PetscCall(VecGetArrayRead(x, &xa));
   PetscCall(PetscArraycpy(jac->xw, xa, P->n_fluid * d));
   PetscCall(VecRestoreArrayRead(x, &xa));
@@ -534,6 +670,7 @@ PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J
   Vec             dmu;
 
   PetscFunctionBeginUser;
+  PetscCheck(!jac->ops, jac->sim->comm, PETSC_ERR_SUP, "The assembled exact Jacobian is that of the paper's operators (-visc_jacobian assembled -operators paper)");
   PetscCheck(jac->exact, sim->comm, PETSC_ERR_ARG_WRONGSTATE, "The exact Jacobian was not set up");
   PetscCallMPI(MPI_Scan(&no, &pend, 1, MPIU_INT, MPI_SUM, sim->comm));
   pstart = pend - no;

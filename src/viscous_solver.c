@@ -12,15 +12,16 @@
    Jacobian (jfnk, -snes_mf_operator), Picard steps as the nonlinear preconditioner of Anderson or NGMRES
    acceleration, or only A's diagonal (a nonlinear Jacobi sweep). The operator options of issue 14
    (docs/OPERATORS.md; any set but the paper's) have their Picard matrix (not symmetric with quadratic walls
-   or the consistent operator: GMRES then where the paper's take CG) and, as their Newton linearisation,
-   the matrix-free Jacobian preconditioned by it (the newton preset; the exact Jacobian's pair pieces are
-   the paper's operators'). */
+   or the consistent operator: GMRES then where the paper's take CG) and, with the pair shear rate, an exact
+   Jacobian of their own, applied as a product (viscous_jacobian.c; the newton preset's default). Without
+   one (-shear_gradient deconvolved, -shear_rate particle) the newton preset differences the residual
+   (-visc_jacobian mf, -snes_mf_operator), the Picard matrix the preconditioner's operator. */
 #include <petscdmshell.h>
 #include <hbsph/viscous_terms.h>
 #include <hbsph/errors.h>
 
 const char *const HbsphViscSolverPresets[] = {"fixedpoint", "jacobi", "picard", "newton", "jfnk", "anderson", "ngmres", "HbsphViscSolverPreset", "HBSPH_VISC_SOLVER_", NULL};
-const char *const HbsphViscJacobianTypes[] = {"picard", "exact", "assembled", "HbsphViscJacobianType", "HBSPH_VISC_JACOBIAN_", NULL};
+const char *const HbsphViscJacobianTypes[] = {"picard", "exact", "assembled", "mf", "HbsphViscJacobianType", "HBSPH_VISC_JACOBIAN_", NULL};
 
 struct _n_HbsphViscousSolver {
   HbsphSim              sim;
@@ -158,7 +159,7 @@ static PetscErrorCode FormJacobian(SNES snes, Vec U, Mat J, Mat Pmat, void *ctx)
   PetscFunctionBeginUser;
   PetscCall(LoadVelocityIfChanged(vs, U));
   vs->work.assemblies++;
-  vs->exact_assembly = (PetscBool)(J == vs->J && vs->jtype != HBSPH_VISC_JACOBIAN_PICARD);
+  vs->exact_assembly = (PetscBool)(J == vs->J && (vs->jtype == HBSPH_VISC_JACOBIAN_EXACT || vs->jtype == HBSPH_VISC_JACOBIAN_ASSEMBLED));
   if (vs->exact_assembly) {
     PetscCall(HbsphViscousJacobianAssembleExact(vs->jac, vs->G)); /* with the Picard matrix */
     if (vs->jtype == HBSPH_VISC_JACOBIAN_ASSEMBLED) {
@@ -314,6 +315,8 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
      step on average, and 100 stopped its first solve and, after it, the continuation's last stages (94
      iterations at gd0 = 1e-7). */
   PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-5, 1e-12, linear ? 1000 : 100, 100000));
+  /* matrix-free differences of the residual as the Newton operator, the Picard matrix the preconditioner's */
+  if (vs->jtype == HBSPH_VISC_JACOBIAN_MF) PetscCall(SNESSetUseMatrixFree(vs->snes, PETSC_TRUE, PETSC_FALSE));
   if (sim->visc_preset != HBSPH_VISC_SOLVER_FIXEDPOINT) PetscCall(SetComponentPC(vs, ksp));
   switch (sim->visc_preset) {
   case HBSPH_VISC_SOLVER_FIXEDPOINT:
@@ -334,10 +337,13 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
   case HBSPH_VISC_SOLVER_NEWTON:
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
-    /* the operator options' Newton linearisation: the matrix-free Jacobian, the Picard matrix its preconditioner */
-    if (!HbsphOperatorsArePaper(sim)) PetscCall(SNESSetUseMatrixFree(vs->snes, PETSC_TRUE, PETSC_FALSE));
     PetscCall(KSPSetType(ksp, KSPGMRES));
-    PetscCall(KSPSetTolerances(ksp, 1e-3, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+    /* GMRES to 1e-4: with the exact Jacobian a product costs less than a residual, and a tighter linear
+       solve saves Newton iterations (each with its assembly and line search). Measured from rest to t = 0.4 s
+       at 41 rows, 1 rank, the same error to 10 digits: accurate set 2.03 Newton / 15.7 GMRES iterations per
+       step and 15.8 s, against 3.01 / 18.6 and 20.8 s with 1e-3; the paper's operators 2.01 / 17.4, 6.5 s,
+       against 2.90 / 19.7, 7.7 s; at 81 rows to t = 0.05 s 2.21 / 24.5, 9.2 s against 3.12 / 26.5, 10.4 s. */
+    PetscCall(KSPSetTolerances(ksp, vs->jtype == HBSPH_VISC_JACOBIAN_MF ? 1e-3 : 1e-4, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
     PetscCall(SNESSetLagJacobian(vs->snes, 1));
     PetscCall(SNESSetLagPreconditioner(vs->snes, 1));
     break;
@@ -358,6 +364,7 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
     break;
   case HBSPH_VISC_SOLVER_ANDERSON:
   case HBSPH_VISC_SOLVER_NGMRES: {
+    PetscCheck(vs->jtype == HBSPH_VISC_JACOBIAN_PICARD, sim->comm, PETSC_ERR_USER_INPUT, "-visc_jacobian %s has no effect with -visc_solver %s (its Picard steps take the Picard matrix): allowed picard", HbsphViscJacobianTypes[vs->jtype], HbsphViscSolverPresets[sim->visc_preset]);
     /* Picard steps (one CG solve each) as the nonlinear preconditioner of the accelerated iteration */
     SNES           npc;
     SNESLineSearch nls;
@@ -412,6 +419,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
   }
   switch (vs->jtype) {
   case HBSPH_VISC_JACOBIAN_PICARD:
+  case HBSPH_VISC_JACOBIAN_MF: /* the SNES's own matrix-free operator (-snes_mf_operator) replaces J */
     PetscCall(PetscObjectReference((PetscObject)A));
     vs->J = A;
     break;
@@ -490,10 +498,13 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   PetscOptionsBegin(sim->comm, NULL, "Implicit viscous step", "hbsph");
   v->predictor = PETSC_TRUE;
   PetscCall(PetscOptionsBool("-visc_predictor", "Start the nonlinear solve from the extrapolation of the last two steps (else from u*)", "", v->predictor, &v->predictor, NULL));
-  /* the exact Jacobian's pair pieces are those of the paper's operators (the others: matrix-free, ApplyPreset) */
-  v->jtype = sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON && HbsphOperatorsArePaper(sim) ? HBSPH_VISC_JACOBIAN_EXACT : HBSPH_VISC_JACOBIAN_PICARD;
-  PetscCall(PetscOptionsEnum("-visc_jacobian", "Jacobian (SNES's Amat) of the Newton-type presets: the Picard matrix, the exact Jacobian kept factored, or the exact Jacobian assembled (two-ring stencil, for -snes_test_jacobian)", "", HbsphViscJacobianTypes, (PetscEnum)v->jtype, (PetscEnum *)&v->jtype, NULL));
-  PetscCheck(v->jtype == HBSPH_VISC_JACOBIAN_PICARD || HbsphOperatorsArePaper(sim), sim->comm, PETSC_ERR_USER_INPUT, "-visc_jacobian %s needs the paper's operators (-shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero|morris): allowed picard", HbsphViscJacobianTypes[v->jtype]);
+  /* newton: the exact Jacobian where its pieces exist (HbsphOperatorsHaveExactJacobian), else matrix-free
+     differences of the residual; both with the Picard matrix as the preconditioner's operator */
+  v->jtype = HBSPH_VISC_JACOBIAN_PICARD;
+  if (sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON) v->jtype = HbsphOperatorsHaveExactJacobian(sim) ? HBSPH_VISC_JACOBIAN_EXACT : HBSPH_VISC_JACOBIAN_MF;
+  PetscCall(PetscOptionsEnum("-visc_jacobian", "Jacobian (SNES's Amat) of the Newton-type presets: the Picard matrix, the exact Jacobian as a product of its pieces, the exact Jacobian assembled (two-ring stencil, the paper's operators, for -snes_test_jacobian), or matrix-free differences of the residual", "", HbsphViscJacobianTypes, (PetscEnum)v->jtype, (PetscEnum *)&v->jtype, NULL));
+  PetscCheck(v->jtype != HBSPH_VISC_JACOBIAN_EXACT || HbsphOperatorsHaveExactJacobian(sim), sim->comm, PETSC_ERR_USER_INPUT, "-visc_jacobian exact needs the paper's operators or -shear_rate pair with -shear_gradient corrected|sph: allowed picard, mf");
+  PetscCheck(v->jtype != HBSPH_VISC_JACOBIAN_ASSEMBLED || HbsphOperatorsArePaper(sim), sim->comm, PETSC_ERR_USER_INPUT, "-visc_jacobian assembled needs the paper's operators (-operators paper): allowed picard, mf%s", HbsphOperatorsHaveExactJacobian(sim) ? ", exact" : "");
   /* newton keeps its scalar preconditioner across steps (the Picard matrix changes slowly; a new layout, a
      failed solve or long linear solves make a new one) */
   v->pc_max_age = sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON ? 50 : 0;
@@ -510,19 +521,18 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   v->cont_factor = 10.0;
   PetscCall(PetscOptionsReal("-visc_continuation_factor", "Ratio of the regularisation shear rates of consecutive continuation stages", "", v->cont_factor, &v->cont_factor, NULL));
   PetscCheck(v->cont_factor > 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_continuation_factor %g is out of range: allowed > 1", (double)v->cont_factor);
-  /* Picard after a failed Newton solve: the newton preset, whose Jacobian is the exact one (the paper's
-     operators) or matrix-free (the operator options), not the Picard matrix itself (-visc_jacobian picard
-     with the paper's operators: the fall-back would repeat the same iteration). The jfnk preset is left as
-     it was (the former newton, kept for comparison). */
+  /* Picard after a failed Newton solve: the newton preset, whose Jacobian is the exact one or matrix-free,
+     not the Picard matrix itself (-visc_jacobian picard: the fall-back would repeat the same iteration).
+     The jfnk preset is left as it was (the former newton, kept for comparison). */
   {
-    const PetscBool newton = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON && !(v->jtype == HBSPH_VISC_JACOBIAN_PICARD && HbsphOperatorsArePaper(sim)));
+    const PetscBool newton = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON && v->jtype != HBSPH_VISC_JACOBIAN_PICARD);
     v->picard_fallback     = newton ? 1000 : 0;
-    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton (not with -visc_jacobian picard and the paper's operators): after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
+    PetscCall(PetscOptionsInt("-visc_picard_fallback", "With -visc_solver newton and a Jacobian other than the Picard matrix (-visc_jacobian exact, assembled or mf): after a failed solve and its continuation, at most this many Picard iterations from the initial guess before dt is cut (0: none)", "", v->picard_fallback, &v->picard_fallback, NULL));
     PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
     PetscCheck(v->picard_fallback == 0 || newton, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton with a Jacobian other than the Picard matrix: allowed 0 here", v->picard_fallback);
   }
   PetscOptionsEnd();
-  PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype != HBSPH_VISC_JACOBIAN_PICARD), &v->jac));
+  PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype == HBSPH_VISC_JACOBIAN_EXACT || v->jtype == HBSPH_VISC_JACOBIAN_ASSEMBLED), &v->jac));
   PetscCall(SNESCreate(sim->comm, &v->snes));
   PetscCall(ApplyPreset(v));
   /* the options before the layout's matrices: a bad one is refused before anything is assembled (and
@@ -712,8 +722,8 @@ static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *co
    not the gradient of a convex dissipation, and at a yield event (a layer at the plug's edge yielding in
    one step) the root lies far from the old state. Picard's steps do not follow ||F|| downhill and get
    there (docs/RESULTS.md "Bingham cavity": 482 full-step iterations where Newton stalled; the l2 line
-   search only scales each step to the least ||F|| along it). With the operator options the Newton step
-   is matrix-free and the fall-back the same. The SNES's Jacobian, line search and iteration limit are
+   search only scales each step to the least ||F|| along it). The same with any Newton Jacobian (exact,
+   assembled or matrix-free). The SNES's Jacobian, line search and iteration limit are
    restored afterwards. */
 static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *converged)
 {

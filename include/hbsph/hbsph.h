@@ -16,8 +16,9 @@ typedef struct _n_HbsphSim *HbsphSim;
 typedef enum { HBSPH_VISCOUS_EXPLICIT, HBSPH_VISCOUS_IMPLICIT } HbsphViscousScheme;
 typedef enum { HBSPH_VISC_SOLVER_FIXEDPOINT, HBSPH_VISC_SOLVER_JACOBI, HBSPH_VISC_SOLVER_PICARD, HBSPH_VISC_SOLVER_NEWTON, HBSPH_VISC_SOLVER_JFNK, HBSPH_VISC_SOLVER_ANDERSON, HBSPH_VISC_SOLVER_NGMRES } HbsphViscSolverPreset;
 extern const char *const HbsphViscSolverPresets[];
-/* The Jacobian the Newton-type presets hand to SNES (-visc_jacobian) */
-typedef enum { HBSPH_VISC_JACOBIAN_PICARD, HBSPH_VISC_JACOBIAN_EXACT, HBSPH_VISC_JACOBIAN_ASSEMBLED } HbsphViscJacobianType;
+/* The Jacobian the Newton-type presets hand to SNES (-visc_jacobian): the Picard matrix, the exact one as
+   a product of its pieces or assembled, or matrix-free differences of the residual (-snes_mf_operator) */
+typedef enum { HBSPH_VISC_JACOBIAN_PICARD, HBSPH_VISC_JACOBIAN_EXACT, HBSPH_VISC_JACOBIAN_ASSEMBLED, HBSPH_VISC_JACOBIAN_MF } HbsphViscJacobianType;
 extern const char *const HbsphViscJacobianTypes[];
 extern const char *const HbsphViscousSchemes[];
 extern const char *const HbsphViscosityMeans[];
@@ -235,6 +236,7 @@ PetscErrorCode HbsphRheologyFinalizePackage(void);
 extern PetscFunctionList HbsphRheologyList;
 extern const char *const HbsphRheologyNames; /* "herschel_bulkley, bingham, ...": the registered models */
 PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal *G);
+PetscErrorCode HbsphComputeVelocityGradient(HbsphSim sim, const PetscReal *u, PetscReal *G);
 /* eos_wall.c */
 PetscErrorCode HbsphComputePressure(HbsphSim sim);
 /* continuity.c */

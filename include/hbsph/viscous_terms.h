@@ -21,6 +21,15 @@ static inline PetscBool HbsphOperatorsArePaper(HbsphSim sim)
   return (PetscBool)(sim->shear_gradient == HBSPH_GRADIENT_SPH && sim->shear_rate == HBSPH_SHEAR_RATE_PARTICLE && sim->visc_op == HBSPH_VISC_OP_MORRIS && sim->wall_vel != HBSPH_WALL_VEL_QUADRATIC);
 }
 
+/* Does the exact Jacobian (-visc_jacobian exact) linearise these operators? The paper's (its factored pair
+   coefficients), and the operator options with the pair shear rate on the corrected or SPH gradient (the
+   pair viscosity's derivative along the pair's midpoint gradient); not -shear_gradient deconvolved or
+   -shear_rate particle with the options, whose Newton step stays matrix-free (-visc_jacobian mf). */
+static inline PetscBool HbsphOperatorsHaveExactJacobian(HbsphSim sim)
+{
+  return (PetscBool)(HbsphOperatorsArePaper(sim) || (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR && sim->shear_gradient != HBSPH_GRADIENT_DECONVOLVED));
+}
+
 typedef struct {
   PetscReal c;                 /* the pair's part of a_v,i is c du: K_ij w_ij mu_ij (walls at rest or Morris: times f) */
   PetscReal f;                 /* walls: u_j - u_i = -f (u_i - U_w) [+ G_i v] */
@@ -28,20 +37,20 @@ typedef struct {
   PetscReal v[HBSPH_MAX_DIM];  /* quadratic walls: v_ij */
   PetscReal du[HBSPH_MAX_DIM]; /* u_j - u_i (walls at rest or Morris: U_w - u_i, f being in c) */
   PetscReal gd, mu;            /* the pair's shear rate (-shear_rate pair; else -1) and viscosity mu_ij */
+  PetscReal dmu;               /* d mu_ij / d gd (-shear_rate pair; else 0) */
+  PetscReal kw;                /* K_ij w_ij: c = kw mu_ij (walls at rest or Morris: times f) */
   PetscBool fluid, quadratic;
 } HbsphViscousPairTerm;
 
-/* The pair (i, j = N->idx[q]) at the velocities u (owned + ghosts; G_i, and G_j for -shear_rate pair,
-   current). d: the dimension (a constant after the dispatch). */
-HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt q, const PetscReal *u, HbsphViscousPairTerm *t)
+/* The pair's kinematics: t->fluid, quadratic, f, v and du (u_j - u_i; a wall's -f (u_i - U_w) [+ G_i v]) at
+   the velocities u (owned + ghosts) with the gradients G (for the quadratic wall's G_i v) and, if Gq is
+   given (-shear_rate pair), the pair's midpoint gradient from the gradients Gs. For fixed positions they are
+   linear in (u, G, Gs): given a direction x (the walls' entries zero) and its gradients, they are the
+   changes of du and Gq along x that the exact Jacobian's product needs (viscous_jacobian.c). */
+HBSPH_INLINE void HbsphViscousPairKinematics(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt j, const PetscReal *rij, PetscReal r2, const PetscReal *u, const PetscReal *G, const PetscReal *Gs, HbsphViscousPairTerm *t, PetscReal *Gq)
 {
   const HbsphParticles *P = sim->P;
-  const PetscInt        j = sim->N->idx[q];
-  PetscReal             rij[HBSPH_MAX_DIM], rji[HBSPH_MAX_DIM], n[HBSPH_MAX_DIM], beta = 1.0, mu, w = 1.0, d_i = 0.0;
-  const PetscReal       r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
-  const PetscReal       K  = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], sim->N->F[q], r2, sim->eta2);
-  const PetscReal      *Gi = &P->G[i * d * d];                                               /* for the wall differences */
-  const PetscReal      *Gs = sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED ? P->Gs : P->G; /* for the pair shear rate */
+  PetscReal             rji[HBSPH_MAX_DIM], n[HBSPH_MAX_DIM], beta = 1.0, d_i = 0.0;
 
   for (PetscInt a = 0; a < d; a++) rji[a] = -rij[a];
   t->fluid     = HbsphIsFluid(P, j);
@@ -54,22 +63,41 @@ HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, P
     t->f = HbsphWallDiffFactor(sim->wall_vel, beta);
     if (sim->wall_vel != HBSPH_WALL_VEL_ZERO) d_i = HbsphWallPairGeometry(sim, i, j, n);
     if (t->quadratic) HbsphQuadraticWallVector(d, beta, P->wdist[j], n, rji, t->v);
-    HbsphWallDifference(d, t->f, &u[i * d], &u[j * d], Gi, t->quadratic ? t->v : NULL, t->du);
+    HbsphWallDifference(d, t->f, &u[i * d], &u[j * d], &G[i * d * d], t->quadratic ? t->v : NULL, t->du);
   }
-  if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) {
-    PetscReal Gq[HBSPH_MAX_DIM * HBSPH_MAX_DIM], dmu;
+  if (Gq) {
     if (t->fluid) HbsphPairGradient(d, &Gs[i * d * d], &Gs[j * d * d], t->du, rji, r2, Gq);
     else HbsphWallPairGradient(d, sim->wall_vel, beta, d_i, P->wdist[j], n, &Gs[i * d * d], &u[i * d], &u[j * d], t->du, rji, r2, Gq);
+  }
+}
+
+/* The pair (i, j = N->idx[q]) at the velocities u (owned + ghosts; G_i, and G_j for -shear_rate pair,
+   current). d: the dimension (a constant after the dispatch). */
+HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt q, const PetscReal *u, HbsphViscousPairTerm *t)
+{
+  const HbsphParticles *P = sim->P;
+  const PetscInt        j = sim->N->idx[q];
+  PetscReal             rij[HBSPH_MAX_DIM], mu, dmu = 0.0, w = 1.0, Gq[HBSPH_MAX_DIM * HBSPH_MAX_DIM];
+  const PetscReal       r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+  const PetscReal       K  = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], sim->N->F[q], r2, sim->eta2);
+  const PetscReal      *Gs = sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED ? P->Gs : P->G; /* for the pair shear rate */
+
+  const PetscBool       pair = (PetscBool)(sim->shear_rate == HBSPH_SHEAR_RATE_PAIR);
+
+  HbsphViscousPairKinematics(d, sim, i, j, rij, r2, u, P->G, Gs, t, pair ? Gq : NULL);
+  if (pair) {
     t->gd = HbsphShearRate(d, Gq);
     sim->mu_fn(&sim->rheo, t->gd, &mu, &dmu);
   } else {
     t->gd = -1.0;
     mu    = HbsphPairViscosity(sim, i, j);
   }
-  t->mu = mu;
+  t->mu  = mu;
+  t->dmu = dmu;
   if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) w = HbsphNormalisedWeight(P->nlap[i], t->fluid ? P->nlap[j] : -1.0);
   else if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) w = HbsphConsistentWeight(d, &P->acons[i * HBSPH_SYM_MAX], rij, r2);
-  t->c     = K * w * mu;
+  t->kw    = K * w;
+  t->c     = t->kw * mu;
   t->fdiag = t->quadratic ? t->f : 1.0;
   if (!t->fluid && !t->quadratic) {
     /* c (-f (u_i - U_w)) as (c f) (U_w - u_i): the paper's operators' rounding, pinned bitwise (ctest pin_poiseuille_*) */

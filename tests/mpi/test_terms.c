@@ -13,8 +13,9 @@
       walls) and the normalised and consistent operators give k Lap u exactly (Newtonian k);
    6. on disordered particles, Couette flow (upper walls moving): the corrected gradient is exact, every
       pair shear rate equals the shear, and the viscous acceleration vanishes (Morris and quadratic walls);
-   and, for the paper's operators (the only ones it linearises):
-   7. the exact Jacobian, factored and assembled, equals central differences of the residual.
+   and, for the paper's operators and the operator options with the pair shear rate (a fluid that is not
+   Newtonian):
+   7. the exact Jacobian (the paper's: factored and assembled) equals central differences of the residual.
    Values that depend on a particle are functions of its global id, so ghosts agree with their owners. */
 #include <hbsph/viscous_terms.h>
 
@@ -495,8 +496,10 @@ static PetscErrorCode TestExactJacobian(HbsphSim sim)
   CHECK(npic > 1e-3 * njv, "the viscosity correction of the Jacobian is too small to be tested: |A v - FD| = %g, |J v| = %g", (double)npic, (double)njv);
   PetscCall(PetscPrintf(sim->comm, "exact Jacobian against central differences of the residual: |J v - FD|_inf = %.3e, |J v|_inf = %.3e, Picard matrix alone %.3e (min shear rate %.3g)\n", (double)nerr, (double)njv, (double)npic, (double)ggdmin));
 
-  /* the assembled two-ring matrix equals the factored product, and every one of its columns equals the
-     central difference of the residual along that unknown (entries outside the stencil included) */
+  /* the assembled two-ring matrix (the paper's operators) equals the factored product, and every one of its
+     columns equals the central difference of the residual along that unknown (entries outside the stencil
+     included) */
+  if (!HbsphOperatorsArePaper(sim)) goto done;
   PetscCall(HbsphViscousJacobianGetAssembled(jac, &Jfull));
   PetscCall(MatMult(Jfull, V, Up));
   PetscCall(VecAXPY(Up, -1.0, Jv));
@@ -535,6 +538,7 @@ static PetscErrorCode TestExactJacobian(HbsphSim sim)
     PetscCall(VecDestroy(&col));
   }
   PetscCall(MatDestroy(&Jfull));
+done:
   PetscCall(VecDestroy(&V));
   PetscCall(VecDestroy(&Up));
   PetscCall(VecDestroy(&Fp));
@@ -554,7 +558,9 @@ int main(int argc, char **argv)
     PetscBool has_ny;
     PetscCall(PetscOptionsHasName(NULL, NULL, "-ny", &has_ny));
     PetscCall(PetscOptionsInsertString(NULL, "-visc_solver picard -skin 0.3"));
-    /* the exact Jacobian (test 7) linearises the paper's operators only (HbsphOperatorsArePaper) */
+    /* the exact Jacobian (test 7): of the paper's operators, and of the operator options with the pair
+       shear rate (HbsphOperatorsHaveExactJacobian; the sets these tests run: any but deconvolved gradients
+       or the particle shear rate) */
     {
       const char *ops[] = {"-shear_gradient", "-shear_rate", "-visc_operator"};
       char        wv[64] = "zero", set_name[64] = "paper";
@@ -571,6 +577,19 @@ int main(int argc, char **argv)
       PetscCall(PetscOptionsGetString(NULL, NULL, "-wall_velocity", wv, sizeof wv, NULL));
       PetscCall(PetscStrInList(wv, "zero,morris", ',', &set));
       if (paper && set) PetscCall(PetscOptionsInsertString(NULL, "-visc_jacobian exact"));
+      if (!paper) {
+        char      sr[64], sg[64] = "corrected", rh[64] = "";
+        PetscBool has_jac;
+        /* the set's own shear rate (accurate: pair; paper: particle) unless chosen; not for a Newtonian
+           fluid: its Jacobian is the Picard matrix, nothing to test */
+        PetscCall(PetscStrncpy(sr, strcmp(set_name, "accurate") ? "particle" : "pair", sizeof sr));
+        PetscCall(PetscOptionsGetString(NULL, NULL, "-rheology", rh, sizeof rh, NULL));
+        if (!strcmp(rh, "newtonian")) PetscCall(PetscStrncpy(sr, "none", sizeof sr));
+        PetscCall(PetscOptionsGetString(NULL, NULL, "-shear_rate", sr, sizeof sr, NULL));
+        PetscCall(PetscOptionsGetString(NULL, NULL, "-shear_gradient", sg, sizeof sg, NULL));
+        PetscCall(PetscOptionsHasName(NULL, NULL, "-visc_jacobian", &has_jac));
+        if (!has_jac && !strcmp(sr, "pair") && strcmp(sg, "deconvolved")) PetscCall(PetscOptionsInsertString(NULL, "-visc_jacobian exact"));
+      }
     }
     if (!has_ny) PetscCall(PetscOptionsInsertString(NULL, "-ny 11")); /* the default layout; -ny N to change it */
   }
@@ -592,7 +611,11 @@ int main(int argc, char **argv)
   PetscCall(TestCouetteDisordered(sim));
   PetscCall(TestMomentum(sim));
   PetscCall(TestPicardConsistency(sim));
-  if (HbsphOperatorsArePaper(sim)) PetscCall(TestExactJacobian(sim));
+  {
+    HbsphViscJacobianType jtype;
+    PetscCall(HbsphViscousSolverGetJacobianType(sim->vs, &jtype));
+    if (jtype == HBSPH_VISC_JACOBIAN_EXACT) PetscCall(TestExactJacobian(sim));
+  }
   PetscCall(HbsphSimDestroy(&sim));
   PetscCall(HbsphSceneFinalizePackage());
   PetscCall(HbsphRheologyFinalizePackage());

@@ -41,6 +41,19 @@ hbsph_mpi_test(mpi_terms_accurate_rho1000_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test
 hbsph_mpi_test(mpi_terms_consistent_rho1000_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -rheology newtonian -wall_beta_max 10 -rho0 1000)
 hbsph_mpi_test(mpi_terms_accurate_hb_1 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 1 -operators accurate -wall_beta_max 10)
 hbsph_mpi_test(mpi_terms_pair_morris_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -wall_velocity morris -visc_operator consistent -wall_beta_max 10)
+# The exact Jacobian of the operator options (test 7, -visc_jacobian exact, the newton preset's default with
+# the pair shear rate) against central differences of the residual, every wall particle with a velocity of
+# its own (it enters du and the walls' pair gradients, not the direction): Herschel-Bulkley with the
+# normalised operator and quadratic walls on 1 rank and the consistent one with Morris walls on 2 (the two
+# tests above), and on 2 ranks the normalised operator with Morris walls and with walls at rest (f = 1), the
+# consistent operator with quadratic walls (its mu_i G_i s1_i term), and the SPH gradient with Morris walls
+# (R = I).
+hbsph_mpi_test(mpi_terms_exact_morris_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -wall_velocity morris -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_exact_zero_walls_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -wall_velocity zero)
+hbsph_mpi_test(mpi_terms_exact_consistent_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_exact_sph_gradient_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -shear_gradient sph -visc_operator morris -wall_velocity morris -wall_beta_max 10)
+# ... and in 3D (the scene's default set, 7 rows, a short periodic box)
+hbsph_mpi_test(mpi_terms_exact_3d_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -dim 3 -lx 0.3 -ny 7 -wall_beta_max 10)
 # Free-surface detection (issue 12) on a dam-break column (2D and 3D) and a slump block: exactly the outer
 # layer of the lattice flagged, and every class, lambda and normal equal to an O(N^2) brute force of the
 # same criterion, on the lattice and on disordered particles.

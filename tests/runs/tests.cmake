@@ -137,8 +137,11 @@ hbsph_run_test(run_newtonian_accurate_ny21 2 CHECKS --max err_l2_rel=1e-3 --equa
 # stress G H/2 = 6.25 Pa. At 21 rows to steady state against the exact profile (the model of the operators
 # 0.0080; measured 0.0075 on 1 rank: bound 0.0095, the model plus the 11-row run's distance from it) and the
 # model row by row (as run_hb_accurate_ny11 at 21 rows: 8e-4 measured before the background pressure:
-# bound 2e-3).
+# bound 2e-3). The newton preset's Jacobian is the exact one (no residual per Krylov iteration): 3.0
+# residuals per step measured on 1 rank (2.0 Newton iterations), 19.6 with the matrix-free step it
+# replaced: bound 4.
 hbsph_run_test(run_default_ny21 2 CHECKS --max err_l2_rel=0.0095 --equal steady=true --equal status=\"ok\" --equal operators=\"accurate\"
+  --equal visc_jacobian=\"exact\" --max residuals_per_step=4
   --min p_background=6.24 --max p_background=6.26 --lattice ${HBSPH_RUN_OUT}/lattice_accurate_ny21.csv 2e-3
   ARGS ${BENCH_DEFAULT} -ny 21 FIXTURES_REQUIRED lattice_accurate_ny21)
 # ... stable at 11 rows: to t = 16 s, twice the time at which, without the background pressure, the first
@@ -417,6 +420,12 @@ set(CAVB16 ${CAVB_PAPER} -progress_interval 0 -cavity_n 16 -max_steps 700)
 hbsph_run_test(cavity_bingham_picard_fallback 2 CHECKS --equal status=\"ok\" --equal solves=700 --min picard_fallbacks=1 ARGS ${CAVB16})
 hbsph_run_test(bad_picard_fallback 2 CHECKS "--fail=-visc_picard_fallback -1: allowed >= 0" ARGS ${BENCH} -visc_picard_fallback -1)
 hbsph_run_test(bad_picard_fallback_picard 2 CHECKS "--fail=-visc_picard_fallback 5 needs -visc_solver newton with a Jacobian other than the Picard matrix: allowed 0 here" ARGS ${BENCH} -visc_solver picard -visc_picard_fallback 5)
+# The exact Jacobian exists for the paper's operators and the operator options with the pair shear rate;
+# the assembled one for the paper's only: other requests are refused before any work.
+hbsph_run_test(bad_visc_jacobian_exact_deconvolved 2 CHECKS "--fail=-visc_jacobian exact needs the paper's operators or -shear_rate pair with -shear_gradient corrected\\|sph: allowed picard, mf"
+  ARGS ${BENCH} -operators accurate -shear_gradient deconvolved -visc_jacobian exact)
+hbsph_run_test(bad_visc_jacobian_assembled_accurate 2 CHECKS "--fail=-visc_jacobian assembled needs the paper's operators \\(-operators paper\\): allowed picard, mf, exact"
+  ARGS ${BENCH} -operators accurate -visc_jacobian assembled)
 # Derived quantities and memory refused before any work (src/preflight.c), one line, nothing written.
 hbsph_run_test(bad_height_huge 2 CHECKS "--fail=kernel h 7\\.5e\\+298 is out of range" ARGS ${BENCH} -height 1e300)
 hbsph_run_test(bad_c0_huge 2 CHECKS "--fail=c0 1e\\+200 is out of range: the Tait stiffness rho0 c0\\^2/gamma = inf must be finite" ARGS ${BENCH} -c0 1e200)
