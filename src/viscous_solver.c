@@ -338,12 +338,14 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
     PetscCall(KSPSetType(ksp, KSPGMRES));
-    /* GMRES to 1e-4: with the exact Jacobian a product costs less than a residual, and a tighter linear
-       solve saves Newton iterations (each with its assembly and line search). Measured from rest to t = 0.4 s
-       at 41 rows, 1 rank, the same error to 10 digits: accurate set 2.03 Newton / 15.7 GMRES iterations per
-       step and 15.8 s, against 3.01 / 18.6 and 20.8 s with 1e-3; the paper's operators 2.01 / 17.4, 6.5 s,
-       against 2.90 / 19.7, 7.7 s; at 81 rows to t = 0.05 s 2.21 / 24.5, 9.2 s against 3.12 / 26.5, 10.4 s. */
-    PetscCall(KSPSetTolerances(ksp, vs->jtype == HBSPH_VISC_JACOBIAN_MF ? 1e-3 : 1e-4, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+    /* GMRES to 1e-4 with the operator options' exact Jacobian: its product costs less than a residual, and
+       a tighter linear solve saves Newton iterations (each with its assembly and line search). Measured
+       from rest to t = 0.4 s at 41 rows, 1 rank, the same error to 10 digits: 2.03 Newton / 15.7 GMRES
+       iterations per step and 15.8 s, against 3.01 / 18.6 and 20.8 s with 1e-3; at 81 rows to t = 0.05 s
+       2.21 / 24.5, 9.2 s against 3.12 / 26.5, 10.4 s. 1e-3 otherwise: with the paper's operators 1e-4 was
+       faster on the channel (41 rows: 6.5 s against 7.7 s) but took 12% more instructions over the first
+       12 steps of a 3D slump (2.92 Newton / 21.0 GMRES iterations per step against 3.00 / 17.1). */
+    PetscCall(KSPSetTolerances(ksp, vs->jtype == HBSPH_VISC_JACOBIAN_EXACT && !HbsphOperatorsArePaper(sim) ? 1e-4 : 1e-3, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
     PetscCall(SNESSetLagJacobian(vs->snes, 1));
     PetscCall(SNESSetLagPreconditioner(vs->snes, 1));
     break;
