@@ -534,20 +534,6 @@ HBSPH_INLINE void ViscosityChangeLoop(const PetscInt d, HbsphViscousJacobian jac
   }
 }
 
-/* The change of the shear rate gd = sqrt(2 D:D) of the gradient G along dG: 2 D:dG / gd (zero at gd = 0,
-   where gd is not differentiable; HbsphShearRateDerivative's, with one division) */
-static inline PetscReal ShearRateChange(PetscInt d, const PetscReal *G, const PetscReal *dG)
-{
-  PetscReal dd = 0.0, s = 0.0;
-  for (PetscInt a = 0; a < d; a++)
-    for (PetscInt b = 0; b < d; b++) {
-      const PetscReal D = 0.5 * (G[a * d + b] + G[b * d + a]);
-      dd += D * D;
-      s += D * dG[a * d + b];
-    }
-  return dd > 0.0 ? 2.0 * s / PetscSqrtReal(2.0 * dd) : 0.0;
-}
-
 /* y += the pair viscosities' part of J x (the operator options; xw, dG: the direction and its gradients,
    halo current): -theta dt w_i [sum_j gq_ij (d gd_ij/d G_ij : dG_ij) du_ij - dmu_i (d gd_i/d G_i : dG_i) G_i s1_i]
    at the linearisation point (ulin, Glin). */
@@ -569,12 +555,12 @@ HBSPH_INLINE void OperatorsViscosityChangeLoop(const PetscInt d, HbsphViscousJac
       const PetscReal      r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
       HbsphViscousPairKinematics(d, sim, i, j, rij, r2, jac->ulin, jac->Glin, jac->Glin, &tl, Gq);
       HbsphViscousPairKinematics(d, sim, i, j, rij, r2, jac->xw, jac->dG, jac->dG, &tx, dGq);
-      const PetscReal g = jac->gq[q] * ShearRateChange(d, Gq, dGq);
+      const PetscReal g = jac->gq[q] * HbsphShearRateChange(d, Gq, dGq);
       for (PetscInt a = 0; a < d; a++) t[a] += g * tl.du[a];
     }
     if (consistent) {
       const PetscReal *Gi = &jac->Glin[i * d * d], *s1 = &P->s1[i * d];
-      const PetscReal  dgd = ShearRateChange(d, Gi, &jac->dG[i * d * d]);
+      const PetscReal  dgd = HbsphShearRateChange(d, Gi, &jac->dG[i * d * d]);
       for (PetscInt a = 0; a < d; a++)
         for (PetscInt b = 0; b < d; b++) t[a] -= jac->dmu[i] * dgd * Gi[a * d + b] * s1[b];
     }

@@ -21,3 +21,17 @@ static inline void HbsphShearRateDerivative(PetscInt dim, const PetscReal *G, Pe
   for (PetscInt a = 0; a < dim; a++)
     for (PetscInt b = 0; b < dim; b++) dgd_dG[a * dim + b] = gd > 0.0 ? (G[a * dim + b] + G[b * dim + a]) / gd : 0.0;
 }
+
+/* The change of gd along dG, (d gd / d G) : dG = 2 D:dG / gd (zero at gd = 0): the exact Jacobian's product
+   (viscous_jacobian.c), with one division where HbsphShearRateDerivative takes dim^2. */
+static inline PetscReal HbsphShearRateChange(PetscInt dim, const PetscReal *G, const PetscReal *dG)
+{
+  PetscReal dd = 0.0, s = 0.0;
+  for (PetscInt a = 0; a < dim; a++)
+    for (PetscInt b = 0; b < dim; b++) {
+      const PetscReal D = 0.5 * (G[a * dim + b] + G[b * dim + a]);
+      dd += D * D;
+      s += D * dG[a * dim + b];
+    }
+  return dd > 0.0 ? 2.0 * s / PetscSqrtReal(2.0 * dd) : 0.0;
+}

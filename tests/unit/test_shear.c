@@ -93,12 +93,20 @@ static void test_derivative_fd(void **state)
       double euler = 0.0;
       for (int a = 0; a < dim * dim; a++) euler += G[a] * dG[a];
       CHECK_REL(euler, HbsphShearRate(dim, G), 1e-14);
+      /* the change along a direction: the derivative's contraction with it (1e-13: sums of O(1) terms) */
+      double V[9], dot = 0.0;
+      for (int a = 0; a < dim * dim; a++) {
+        V[a] = lcg(&seed);
+        dot += dG[a] * V[a];
+      }
+      CHECK_ABS(HbsphShearRateChange(dim, G, V), dot, 1e-13);
     }
   /* At G = 0 gd is not differentiable; the header returns zeros (no NaN). */
   double Z[9] = {0}, dZ[9];
   for (int a = 0; a < 9; a++) dZ[a] = 1.0;
   HbsphShearRateDerivative(3, Z, dZ);
   for (int a = 0; a < 9; a++) assert_true(dZ[a] == 0.0);
+  assert_true(HbsphShearRateChange(3, Z, dZ) == 0.0);
 }
 
 int main(void)
