@@ -287,6 +287,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscInt64           pairs[2];
   HbsphViscousWork       work  = {0};
   HbsphViscJacobianType  jtype = HBSPH_VISC_JACOBIAN_PICARD;
+  PetscBool              rtol_change = PETSC_FALSE;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_IO));
@@ -311,6 +312,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(PetscStrncpy(snes_type, t, sizeof(snes_type)));
     PetscCall(HbsphViscousSolverGetWork(sim->vs, &work));
     PetscCall(HbsphViscousSolverGetJacobianType(sim->vs, &jtype));
+    PetscCall(HbsphViscousSolverGetRtolChange(sim->vs, &rtol_change));
   }
   PetscCall(HbsphSummaryAddString(S, "scene", sim->scene.name));
   PetscCall(HbsphSummaryAddInt(S, "dim", sim->dim));
@@ -356,6 +358,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     const PetscReal w = work.solves ? 1.0 / (PetscReal)work.solves : 0.0;
     PetscCall(HbsphSummaryAddString(S, "visc_solver", HbsphViscSolverPresets[sim->visc_preset]));
     PetscCall(HbsphSummaryAddString(S, "visc_jacobian", HbsphViscJacobianTypes[jtype]));
+    PetscCall(HbsphSummaryAddBool(S, "visc_rtol_change", rtol_change));
     PetscCall(HbsphSummaryAddReal(S, "residuals_per_step", w * work.residuals));
     PetscCall(HbsphSummaryAddReal(S, "assemblies_per_step", w * work.assemblies));
     PetscCall(HbsphSummaryAddReal(S, "pc_setups_per_step", w * work.pc_setups));

@@ -160,7 +160,7 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
       else nod++;
     }
   }
-  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &jac->merged, 1, MPIU_BOOL, MPI_LOR, sim->comm));
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &jac->merged, 1, MPIU_BOOL, MPI_LOR, sim->comm));
   PetscCall(PetscMalloc4(nf + 1, &jac->ai, PetscMax(nd, 1), &jac->aj, nf + 1, &jac->oi, PetscMax(nod, 1), &jac->oj));
   PetscCall(PetscCalloc2(PetscMax(nd, 1), &jac->av, PetscMax(nod, 1), &jac->ov));
   for (PetscInt q = 0; q < npairs; q++) jac->slot[q] = PETSC_MIN_INT; /* walls, and the pairs of wall rows */
@@ -453,7 +453,7 @@ static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac)
     PetscBool any = PETSC_FALSE;
     for (PetscInt q = 0; q < sim->N->offset[P->n_fluid] && !any; q++) any = (PetscBool)(jac->gq[q] != 0.0);
     for (PetscInt i = 0; i < P->n_fluid && !any && sim->visc_op == HBSPH_VISC_OP_CONSISTENT; i++) any = (PetscBool)(jac->dmu[i] != 0.0);
-    PetscCallMPI(MPIU_Allreduce(&any, &jac->ops_viscous, 1, MPIU_BOOL, MPI_LOR, sim->comm));
+    PetscCall(MPIU_Allreduce(&any, &jac->ops_viscous, 1, MPIU_BOOL, MPI_LOR, sim->comm));
   }
   PetscCall(PetscArraycpy(jac->ulin, P->u, nloc * d));
   PetscCall(PetscArraycpy(jac->Glin, P->G, nloc * d * d));

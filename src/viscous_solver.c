@@ -37,6 +37,8 @@ struct _n_HbsphViscousSolver {
   PetscBool             loaded;     /* P->u (with halo, shear rates, viscosities, G) is the last vector loaded */
   PetscBool             predictor;  /* extrapolated initial guess */
   Vec                   U0;         /* the initial guess of the step */
+  PetscBool             rtol_change; /* -visc_rtol_change: -snes_rtol also relative to change_norm */
+  PetscReal             change_norm; /* ||w (U0 - B)||: the initial guess's change, in the residual's weights */
   PetscBool             continuation;
   PetscReal             cont_gamma0, cont_factor;
   PetscInt              picard_fallback; /* Picard iterations after a failed Newton solve (0: none) */
@@ -297,6 +299,36 @@ static PetscErrorCode SetComponentPC(HbsphViscousSolver vs, KSP ksp)
   PetscFunctionReturn(0);
 }
 
+/* -visc_rtol_change: SNES's default test, and converged also when ||F|| <= rtol ||w (u0 - B)||, the initial
+   guess's change from the right-hand side B (u* at theta = 1). F(B) = -theta dt w a_v(B) is about the
+   step's viscous change, and u0 - B has its size at no cost. SNES's own rtol ||F(u0)|| asks a predictor
+   that is already close (the extrapolation of the last two steps) for rtol of its own small residual, far
+   below rtol of the step's change. At 21 rows, steps 370-400: ||F(u0)|| = 5.6e-5 with the predictor and
+   ||F(u*)|| = 0.118 without it; one Newton iteration gives 2.2e-7 (1.9e-6 of the change), the second
+   7.5e-12, which SNES's test waited for. At steady state the change stays theta dt |a_v|, the body
+   force's share of the step, so the bound does not fade. */
+static PetscErrorCode ConvergedStep(SNES snes, PetscInt it, PetscReal xnorm, PetscReal snorm, PetscReal fnorm, SNESConvergedReason *reason, void *ctx)
+{
+  HbsphViscousSolver vs = (HbsphViscousSolver)ctx;
+  PetscReal          atol, rtol, stol;
+  PetscInt           maxit, maxf;
+
+  PetscFunctionBeginUser;
+  PetscCall(SNESConvergedDefault(snes, it, xnorm, snorm, fnorm, reason, NULL));
+  if (*reason != SNES_CONVERGED_ITERATING) PetscFunctionReturn(0);
+  if (it == 0) { /* -snes_force_iteration: as SNESConvergedDefault, no convergence before one iteration */
+    PetscBool force;
+    PetscCall(SNESGetForceIteration(snes, &force));
+    if (force) PetscFunctionReturn(0);
+  }
+  PetscCall(SNESGetTolerances(snes, &atol, &rtol, &stol, &maxit, &maxf));
+  if (fnorm <= rtol * vs->change_norm) {
+    PetscCall(PetscInfo(snes, "Converged: ||F|| %g <= rtol %g times the initial guess's change %g\n", (double)fnorm, (double)rtol, (double)vs->change_norm));
+    *reason = SNES_CONVERGED_FNORM_RELATIVE;
+  }
+  PetscFunctionReturn(0);
+}
+
 /* The types of the preset, set in code before SNESSetFromOptions, so that any -snes_/-ksp_/-pc_ option
    overrides them. */
 static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
@@ -315,6 +347,7 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
      step on average, and 100 stopped its first solve and, after it, the continuation's last stages (94
      iterations at gd0 = 1e-7). */
   PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-5, 1e-12, linear ? 1000 : 100, 100000));
+  if (vs->rtol_change) PetscCall(SNESSetConvergenceTest(vs->snes, ConvergedStep, vs, NULL));
   /* matrix-free differences of the residual as the Newton operator, the Picard matrix the preconditioner's */
   if (vs->jtype == HBSPH_VISC_JACOBIAN_MF) PetscCall(SNESSetUseMatrixFree(vs->snes, PETSC_TRUE, PETSC_FALSE));
   if (sim->visc_preset != HBSPH_VISC_SOLVER_FIXEDPOINT) PetscCall(SetComponentPC(vs, ksp));
@@ -338,14 +371,13 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
     PetscCall(SNESSetType(vs->snes, SNESNEWTONLS));
     PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBT));
     PetscCall(KSPSetType(ksp, KSPGMRES));
-    /* GMRES to 1e-4 with the operator options' exact Jacobian: its product costs less than a residual, and
-       a tighter linear solve saves Newton iterations (each with its assembly and line search). Measured
-       from rest to t = 0.4 s at 41 rows, 1 rank, the same error to 10 digits: 2.03 Newton / 15.7 GMRES
-       iterations per step and 15.8 s, against 3.01 / 18.6 and 20.8 s with 1e-3; at 81 rows to t = 0.05 s
-       2.21 / 24.5, 9.2 s against 3.12 / 26.5, 10.4 s. 1e-3 otherwise: with the paper's operators 1e-4 was
-       faster on the channel (41 rows: 6.5 s against 7.7 s) but took 12% more instructions over the first
-       12 steps of a 3D slump (2.92 Newton / 21.0 GMRES iterations per step against 3.00 / 17.1). */
-    PetscCall(KSPSetTolerances(ksp, vs->jtype == HBSPH_VISC_JACOBIAN_EXACT && !HbsphOperatorsArePaper(sim) ? 1e-4 : 1e-3, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+    /* GMRES to 1e-3. With SNES's own test (-visc_rtol_change 0) the operator options' exact Jacobian took
+       1e-4: a tighter linear solve saved the second Newton iteration of a step (41 rows from rest to
+       t = 0.4 s: 2.03 Newton / 15.7 GMRES iterations per step against 3.01 / 18.6). With the test against
+       the step's change one Newton iteration mostly suffices and 1e-3 takes fewer instructions (callgrind,
+       1 rank; docs/RESULTS.md): 41 rows, 40 steps from rest 228e3 per particle-step against 271e3, 40
+       steps at t = 1.6 s 95.6e3 against 111e3; 81 rows to t = 0.05 s 51.4e9 against 58.2e9 in all. */
+    PetscCall(KSPSetTolerances(ksp, 1e-3, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
     PetscCall(SNESSetLagJacobian(vs->snes, 1));
     PetscCall(SNESSetLagPreconditioner(vs->snes, 1));
     break;
@@ -500,6 +532,8 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   PetscOptionsBegin(sim->comm, NULL, "Implicit viscous step", "hbsph");
   v->predictor = PETSC_TRUE;
   PetscCall(PetscOptionsBool("-visc_predictor", "Start the nonlinear solve from the extrapolation of the last two steps (else from u*)", "", v->predictor, &v->predictor, NULL));
+  v->rtol_change = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON);
+  PetscCall(PetscOptionsBool("-visc_rtol_change", "Converged also when ||F|| <= snes_rtol ||w (u0 - u*)||, the initial guess's change from u* (about the step's viscous change theta dt a_v), not only when ||F|| <= snes_rtol ||F(u0)||: a good predictor is not solved snes_rtol past its own small residual", "", v->rtol_change, &v->rtol_change, NULL));
   /* newton: the exact Jacobian where its pieces exist (HbsphOperatorsHaveExactJacobian), else matrix-free
      differences of the residual; both with the Picard matrix as the preconditioner's operator */
   v->jtype = HBSPH_VISC_JACOBIAN_PICARD;
@@ -540,6 +574,12 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   /* the options before the layout's matrices: a bad one is refused before anything is assembled (and
      before the views that assembly triggers, such as -is_view, print) */
   PetscCall(SNESSetFromOptions(v->snes));
+  {
+    /* a test of the user's (-snes_convergence_test) replaces this one: the summary says so */
+    PetscBool user_test;
+    PetscCall(PetscOptionsHasName(NULL, NULL, "-snes_convergence_test", &user_test));
+    if (user_test) v->rtol_change = PETSC_FALSE;
+  }
   PetscCall(SetUpLayout(v));
   {
     /* as a trial of the solver options (src/errors.c): a -scalar_ option that fails in the set-up (a monitor
@@ -606,10 +646,15 @@ PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs)
        O(dt^2) from u^{n+1} on a smooth transient where u* is O(dt) away. */
     const PetscBool extrapolate = (PetscBool)(vs->predictor && sim->dt_prev > 0.0);
     const PetscReal ratio       = extrapolate ? sim->dt / sim->dt_prev : 0.0;
+    PetscReal       c2 = 0.0;
     for (PetscInt i = 0; i < P->n_fluid * d; i++) {
-      b[i] = P->u[i] + (sim->theta < 1.0 ? (1.0 - sim->theta) * sim->dt * P->av[i] : 0.0);
-      u[i] = extrapolate ? P->uold[i] + ratio * P->du[i] : P->u[i];
+      const PetscReal w = P->rho[i / d] / sim->eos.rho0; /* the residual's weight (FormFunction) */
+      b[i]              = P->u[i] + (sim->theta < 1.0 ? (1.0 - sim->theta) * sim->dt * P->av[i] : 0.0);
+      u[i]              = extrapolate ? P->uold[i] + ratio * P->du[i] : P->u[i];
+      c2 += w * w * (u[i] - b[i]) * (u[i] - b[i]);
     }
+    PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &c2, 1, MPIU_REAL, MPIU_SUM, sim->comm));
+    vs->change_norm = PetscSqrtReal(c2);
   }
   PetscCall(VecRestoreArray(vs->U, &u));
   PetscCall(VecRestoreArray(vs->B, &b));
@@ -819,6 +864,13 @@ PetscErrorCode HbsphViscousSolverGetJacobianType(HbsphViscousSolver vs, HbsphVis
 {
   PetscFunctionBeginUser;
   *type = vs->jtype;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverGetRtolChange(HbsphViscousSolver vs, PetscBool *rtol_change)
+{
+  PetscFunctionBeginUser;
+  *rtol_change = vs->rtol_change;
   PetscFunctionReturn(0);
 }
 

@@ -261,6 +261,7 @@ PetscErrorCode HbsphViscousSolverSetState(HbsphViscousSolver vs, const HbsphVisc
 PetscErrorCode HbsphViscousSolverGetJacobian(HbsphViscousSolver vs, HbsphViscousJacobian *jac, const PetscReal **G);
 PetscErrorCode HbsphViscousSolverGetWork(HbsphViscousSolver vs, HbsphViscousWork *work);
 PetscErrorCode HbsphViscousSolverGetJacobianType(HbsphViscousSolver vs, HbsphViscJacobianType *type);
+PetscErrorCode HbsphViscousSolverGetRtolChange(HbsphViscousSolver vs, PetscBool *rtol_change); /* -visc_rtol_change */
 /* viscous_jacobian.c */
 PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphViscousJacobian *jac);
 PetscErrorCode HbsphViscousJacobianDestroy(HbsphViscousJacobian *jac);

@@ -139,11 +139,24 @@ hbsph_run_test(run_newtonian_accurate_ny21 2 CHECKS --max err_l2_rel=1e-3 --equa
 # model row by row (as run_hb_accurate_ny11 at 21 rows: 8e-4 measured before the background pressure:
 # bound 2e-3). The newton preset's Jacobian is the exact one (no residual per Krylov iteration): 3.0
 # residuals per step measured on 1 rank (2.0 Newton iterations), 19.6 with the matrix-free step it
-# replaced: bound 4.
+# replaced. Since -visc_rtol_change (the newton preset's default: -snes_rtol also relative to the step's
+# change) and GMRES back to 1e-3: 2.16 residuals per step on 1 rank (1.16 Newton iterations), 3.0 without
+# the change test: bound 2.5.
 hbsph_run_test(run_default_ny21 2 CHECKS --max err_l2_rel=0.0095 --equal steady=true --equal status=\"ok\" --equal operators=\"accurate\"
-  --equal visc_jacobian=\"exact\" --max residuals_per_step=4
+  --equal visc_jacobian=\"exact\" --max residuals_per_step=2.5 --equal visc_rtol_change=true
   --min p_background=6.24 --max p_background=6.26 --lattice ${HBSPH_RUN_OUT}/lattice_accurate_ny21.csv 2e-3
   ARGS ${BENCH_DEFAULT} -ny 21 FIXTURES_REQUIRED lattice_accurate_ny21)
+# -visc_rtol_change: the same steps as SNES's own test (-visc_rtol_change 0, which waits for -snes_rtol of
+# the predictor's own residual) to the nonlinear tolerance, 1e-5 of each column's max, with fewer Newton
+# iterations. GMRES to 1e-4 here (the default 1e-3), so that the linear solves' error does not hide the
+# nonlinear test's: measured after 400 steps 1.1e-8 for ux, 4.9e-7 for mu_eff in the plug, and 1.40
+# against 2.02 Newton iterations per step on 2 ranks (bounds 1.7 and 1.9). With 1e-3 these first 400
+# steps, where the flow accelerates and the predictor is less close, take 1.96 against 2.02 (and differ
+# by 4.9e-6): the change test pays once the flow has developed (docs/RESULTS.md).
+hbsph_run_test(run_rtol_change_off_ny21 2 CHECKS --min snes_per_step=1.9 --equal visc_rtol_change=false
+  ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 -visc_rtol_change 0 FIXTURES_SETUP rtol_change_off)
+hbsph_run_test(run_rtol_change_ny21 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_rtol_change_off_ny21 1e-5 --max snes_per_step=1.7
+  --equal visc_rtol_change=true ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 FIXTURES_REQUIRED rtol_change_off)
 # ... stable at 11 rows: to t = 16 s, twice the time at which, without the background pressure, the first
 # fluid row next to each wall began to buckle (t = 8 s; failed solves from t = 10.8 s): no failed solve
 # (the first one switches the AMG smoother) and the error within the band measured over t = 3-40 s
@@ -184,7 +197,8 @@ set(TIGHT -snes_rtol 1e-12 -ksp_rtol 1e-13 -snes_stol 0)
 # For the comparison of iteration counts the nonlinear tolerance must stay clear of the residual's
 # round-off floor (about 1e-13 here, where the default absolute tolerance sits: the last iteration then
 # depends on the summation order, measured 615 against 616 Newton iterations): relative 1e-8 with no
-# absolute tolerance, reached in 2 iterations every step on both, the second well below it.
+# absolute tolerance, reached in 2 iterations every step on both, the second well below it (since
+# -visc_rtol_change also 1e-8 of the step's change, which the first iteration does not reach either).
 set(TIGHT_ITS -snes_rtol 1e-8 -snes_atol 0 -ksp_rtol 1e-13 -snes_stol 0)
 hbsph_run_test(run_ranks1_ny11 1 ARGS ${BENCH} -ny 11 -max_steps 300 ${TIGHT_ITS} FIXTURES_SETUP ranks1)
 hbsph_run_test(run_ranks2_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_ranks1_ny11 1e-9
