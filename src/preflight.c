@@ -7,7 +7,8 @@
    removes the fixed cost):
      2D: scripts/bench_memory.sh (81 rows, 8,330 and 24,990 particles): explicit 965, implicit 4,581 B
          (the newton preset's exact Jacobian keeps 2 d coefficients per pair: issue 13; with the accurate
-         set, OPERATORS=accurate, 1,145 and 3,761 B since its exact Jacobian, 3,347 before);
+         set, OPERATORS=accurate, 1,133 and 4,359 B since -visc_pair_record, 3,744 without it, 3,347 before
+         its exact Jacobian; 3D, 21 rows, accurate: 13,000 B implicit, 10,903 without the record);
      3D: -dim 3 -ny 11 -lx 1.4 / 2.0 (11,760 / 24,000 particles), -max_steps 5: explicit 2,759 B,
          implicit 13,693 B per particle;
      fixed cost (the intercepts): 44 to 51 MB per process (libraries, MPI, PETSc).

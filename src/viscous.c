@@ -48,8 +48,10 @@ HBSPH_INLINE void ViscousLoop(const PetscInt d, const PetscBool morris, HbsphSim
   }
 }
 
-/* The operator options (any but the paper's): the pair term of HbsphViscousPair, shared with the Picard matrix. */
-HBSPH_INLINE void OptionsLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *av)
+/* The operator options (any but the paper's): the pair term of HbsphViscousPair, shared with the Picard matrix;
+   with rc and rgq its c_ij and K_ij w_ij (d mu/d gd)_ij recorded per pair (the exact Jacobian's assembly at
+   this point reads them, viscous_jacobian.c). */
+HBSPH_INLINE void OptionsLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *av, PetscReal *rc, PetscReal *rgq)
 {
   HbsphParticles *P          = sim->P;
   const PetscBool consistent = (PetscBool)(sim->visc_op == HBSPH_VISC_OP_CONSISTENT);
@@ -60,6 +62,10 @@ HBSPH_INLINE void OptionsLoop(const PetscInt d, HbsphSim sim, const PetscReal *u
       HbsphViscousPairTerm t;
       HbsphViscousPair(d, sim, i, q, u, &t);
       for (PetscInt k = 0; k < d; k++) a[k] += t.c * t.du[k];
+      if (rc) {
+        rc[q]  = t.c;
+        rgq[q] = t.kw * t.dmu;
+      }
     }
     if (consistent) {
       const PetscReal *G = &P->G[i * d * d], *s = &P->s1[i * d];
@@ -73,7 +79,19 @@ HBSPH_INLINE void OptionsLoop(const PetscInt d, HbsphSim sim, const PetscReal *u
 PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av)
 {
   PetscFunctionBeginUser;
-  if (sim->shear_rate != HBSPH_SHEAR_RATE_PARTICLE || sim->visc_op != HBSPH_VISC_OP_MORRIS || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC) HBSPH_DIM_DISPATCH(sim->P->dim, OptionsLoop, sim, u, av);
+  PetscCall(HbsphComputeViscousAccelerationRecord(sim, u, av, NULL, NULL));
+  PetscFunctionReturn(0);
+}
+
+/* ... recording the operator options' pair terms into c and gq (per pair of the fluid rows within the
+   support; NULL: none) */
+PetscErrorCode HbsphComputeViscousAccelerationRecord(HbsphSim sim, const PetscReal *u, PetscReal *av, PetscReal *c, PetscReal *gq)
+{
+  const PetscBool options = (PetscBool)(sim->shear_rate != HBSPH_SHEAR_RATE_PARTICLE || sim->visc_op != HBSPH_VISC_OP_MORRIS || sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
+
+  PetscFunctionBeginUser;
+  PetscCheck(options || !c, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Only the operator options' pair terms are recorded");
+  if (options) HBSPH_DIM_DISPATCH(sim->P->dim, OptionsLoop, sim, u, av, c, gq);
   else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_TRUE, sim, u, av);
   else HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_FALSE, sim, u, av);
   PetscFunctionReturn(0);

@@ -23,7 +23,10 @@
    stencil, applied as a product without assembling it. Kept per pair: K_ij w_ij (d mu/d gd)_ij; per
    particle the velocity and gradients of the linearisation point; a product is As x, one pass for the
    gradients of x, two halo refreshes (x and its gradients), and one pass over the pairs (no pow(), no
-   residual); for a Newtonian fluid (every coefficient zero) As x alone. */
+   residual); for a Newtonian fluid (every coefficient zero) As x alone. SNES asks for the Jacobian at the point
+   of its last residual (after the line search), so each residual records its c_ij and K_ij w_ij (d mu/d gd)_ij
+   (2 reals per pair, -visc_pair_record) and an assembly there reads them: no pair shear rates and no pow()
+   of the rheology a second time, the same values bitwise (ctest run_pair_record_off_ny21). */
 #include <hbsph/viscous_terms.h>
 #include <hbsph/shear.h>
 #include <hbsph/viscous_linear.h>
@@ -49,6 +52,13 @@ struct _n_HbsphViscousJacobian {
      per local particle the linearisation point's velocity and gradients, and the gradients of a direction */
   PetscBool  ops, ops_viscous; /* ops_viscous: some pair viscosity depends on the shear rate (on any rank) */
   PetscReal *gq, *ulin, *Glin, *dG;
+  /* the residual's record of the operator options' pair terms (HbsphComputeViscousAccelerationRecord): per
+     pair of the fluid rows within the support c_ij = K_ij w_ij mu_ij and K_ij w_ij (d mu/d gd)_ij, valid
+     while the particles hold the residual's point; an assembly there reads them instead of evaluating the
+     pair shear rates and the rheology again (-visc_pair_record) */
+  PetscBool  record, record_valid;
+  PetscReal *rc, *rgq;
+  PetscInt   record_uses; /* assemblies made from a record */
   PetscInt   cap_pairs, cap_local;
   PetscBool  merged; /* some row lists a neighbour twice (two periodic images in reach): the product takes A x from As */
 };
@@ -60,6 +70,61 @@ PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphVi
   (*jac)->sim   = sim;
   (*jac)->exact = exact;
   (*jac)->ops   = (PetscBool)(exact && !HbsphOperatorsArePaper(sim));
+  PetscFunctionReturn(0);
+}
+
+/* Keep the residual's pair terms for an assembly at its point (the operator options' exact Jacobian only:
+   2 reals per pair); before HbsphViscousJacobianSetUp. */
+PetscErrorCode HbsphViscousJacobianSetRecord(HbsphViscousJacobian jac, PetscBool record)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!jac->cap_pairs, jac->sim->comm, PETSC_ERR_ORDER, "HbsphViscousJacobianSetRecord() must come before HbsphViscousJacobianSetUp()");
+  jac->record = (PetscBool)(record && jac->ops);
+  PetscFunctionReturn(0);
+}
+
+/* Is the residual's record kept (the operator options' exact Jacobian with HbsphViscousJacobianSetRecord)? */
+PetscErrorCode HbsphViscousJacobianGetRecord(HbsphViscousJacobian jac, PetscBool *record)
+{
+  PetscFunctionBeginUser;
+  *record = jac->record;
+  PetscFunctionReturn(0);
+}
+
+/* A residual about to be evaluated: the arrays it records c_ij and K_ij w_ij (d mu/d gd)_ij into, per pair of
+   the fluid rows within the support (NULL, NULL: no record kept), the record invalid until
+   HbsphViscousJacobianRecordEnd. */
+PetscErrorCode HbsphViscousJacobianRecordBegin(HbsphViscousJacobian jac, PetscReal **c, PetscReal **gq)
+{
+  PetscFunctionBeginUser;
+  jac->record_valid = PETSC_FALSE;
+  *c                = jac->record ? jac->rc : NULL;
+  *gq               = jac->record ? jac->rgq : NULL;
+  PetscFunctionReturn(0);
+}
+
+/* The residual recorded its pair terms at the particles' present state: the next exact assembly, if the
+   state has not changed (HbsphViscousJacobianRecordInvalidate), takes them. */
+PetscErrorCode HbsphViscousJacobianRecordEnd(HbsphViscousJacobian jac)
+{
+  PetscFunctionBeginUser;
+  jac->record_valid = (PetscBool)(jac->record && jac->rc);
+  PetscFunctionReturn(0);
+}
+
+/* The particles' state changed (a new velocity, step or layout): the record no longer holds. */
+PetscErrorCode HbsphViscousJacobianRecordInvalidate(HbsphViscousJacobian jac)
+{
+  PetscFunctionBeginUser;
+  if (jac) jac->record_valid = PETSC_FALSE;
+  PetscFunctionReturn(0);
+}
+
+/* The number of exact assemblies taken from a residual's record. */
+PetscErrorCode HbsphViscousJacobianGetRecordUses(HbsphViscousJacobian jac, PetscInt *uses)
+{
+  PetscFunctionBeginUser;
+  *uses = jac->record_uses;
   PetscFunctionReturn(0);
 }
 
@@ -84,6 +149,7 @@ PetscErrorCode HbsphViscousJacobianDestroy(HbsphViscousJacobian *jac)
   PetscCall(PetscFree3(J->e, J->c, J->s));
   PetscCall(PetscFree5(J->eself, J->cself, J->dmu, J->xw, J->zw));
   PetscCall(PetscFree4(J->gq, J->ulin, J->Glin, J->dG));
+  PetscCall(PetscFree2(J->rc, J->rgq));
   PetscCall(PetscFree(*jac));
   PetscFunctionReturn(0);
 }
@@ -122,6 +188,7 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
 
   PetscFunctionBeginUser;
   PetscCall(DestroyMatrices(jac));
+  jac->record_valid = PETSC_FALSE;
   PetscCallMPI(MPI_Scan(&nf, &fend, 1, MPIU_INT, MPI_SUM, sim->comm));
   jac->fstart = fend - nf;
   jac->merged = PETSC_FALSE;
@@ -137,9 +204,11 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
     PetscCall(PetscFree3(jac->e, jac->c, jac->s));
     PetscCall(PetscFree5(jac->eself, jac->cself, jac->dmu, jac->xw, jac->zw));
     PetscCall(PetscFree4(jac->gq, jac->ulin, jac->Glin, jac->dG));
+    PetscCall(PetscFree2(jac->rc, jac->rgq));
     PetscCall(PetscMalloc2(jac->cap_pairs, &jac->slot, jac->cap_local, &jac->sdiag));
     if (jac->ops) {
       PetscCall(PetscMalloc4(jac->cap_pairs, &jac->gq, d * jac->cap_local, &jac->ulin, d * d * jac->cap_local, &jac->Glin, d * d * jac->cap_local, &jac->dG));
+      if (jac->record) PetscCall(PetscMalloc2(jac->cap_pairs, &jac->rc, jac->cap_pairs, &jac->rgq));
       PetscCall(PetscMalloc5(1, &jac->eself, 1, &jac->cself, jac->cap_local, &jac->dmu, d * jac->cap_local, &jac->xw, 1, &jac->zw));
     } else if (jac->exact) {
       PetscCall(PetscMalloc3(d * jac->cap_pairs, &jac->e, d * jac->cap_pairs, &jac->c, jac->cap_pairs, &jac->s));
@@ -300,7 +369,7 @@ static inline void PicardSlotAdd(HbsphViscousJacobian jac, PetscInt sl, PetscRea
    the residual holds G_i tau'_i, tau'_i = -sum_walls c_ij v_ij + theta dt w_i mu_i s1_i, which is
    sum_j du0_ij V_j (grad_i W_ij . R_i tau'_i) with du0 the differences without the G_i v terms. With frozen
    viscosities the residual is then exactly F(u) = (As (x) I) u - W b - g (ctest mpi_terms_accurate_*). */
-HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac, PetscReal *gq)
+HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac, PetscReal *gq, const PetscReal *rc)
 {
   HbsphSim        sim  = jac->sim;
   HbsphParticles *P    = sim->P;
@@ -310,11 +379,26 @@ HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac
   for (PetscInt i = 0; i < P->n_fluid; i++) {
     const PetscReal w    = P->rho[i] / sim->eos.rho0;
     PetscReal       diag = w, tau[HBSPH_MAX_DIM] = {0, 0, 0};
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+    /* rc: c_ij from the residual's record, gq already its K w dmu (the pairs within the support; the skin's
+       F = 0 gives exact zeros, which change no entry); else the pair term evaluated here */
+    for (PetscInt q = sim->N->offset[i]; q < (rc ? sim->N->act[i] : sim->N->offset[i + 1]); q++) {
       HbsphViscousPairTerm t;
-      HbsphViscousPair(d, sim, i, q, P->u, &t);
+      if (rc) {
+        const PetscInt j = sim->N->idx[q];
+        t.fluid          = HbsphIsFluid(P, j);
+        t.quadratic      = PETSC_FALSE;
+        t.c              = rc[q];
+        if (!t.fluid) { /* the wall's geometry: fdiag and v */
+          PetscReal       rij[HBSPH_MAX_DIM];
+          const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+          HbsphViscousPairKinematics(d, sim, i, j, rij, r2, P->u, P->G, NULL, &t, NULL);
+        }
+        t.fdiag = t.quadratic ? t.f : 1.0;
+      } else {
+        HbsphViscousPair(d, sim, i, q, P->u, &t);
+        if (gq) gq[q] = t.kw * t.dmu;
+      }
       const PetscReal c = tdt * w * t.c;
-      if (gq) gq[q] = t.kw * t.dmu;
       if (t.fluid) {
         diag += c;
         PicardSlotAdd(jac, jac->slot[q], -c);
@@ -324,10 +408,12 @@ HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac
           for (PetscInt a = 0; a < d; a++) tau[a] -= c * t.v[a];
       }
     }
-    if (grad) {
+    if (grad && sim->visc_op == HBSPH_VISC_OP_CONSISTENT)
+      for (PetscInt a = 0; a < d; a++) tau[a] += tdt * w * P->mu[i] * P->s1[i * d + a];
+    /* tau'_i = 0 (a row without wall neighbours, quadratic walls and the normalised operator): every entry of
+       the pass below would be +-0, which changes none (the entries are never -0) */
+    if (grad && (tau[0] != 0.0 || tau[1] != 0.0 || tau[2] != 0.0)) {
       PetscReal Rt[HBSPH_MAX_DIM] = {0, 0, 0};
-      if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT)
-        for (PetscInt a = 0; a < d; a++) tau[a] += tdt * w * P->mu[i] * P->s1[i * d + a];
       for (PetscInt a = 0; a < d; a++)
         for (PetscInt b = 0; b < d; b++) Rt[a] += (sim->need_R ? P->R[i * d * d + a * d + b] : (PetscReal)(a == b)) * tau[b];
       for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
@@ -353,7 +439,7 @@ PetscErrorCode HbsphViscousJacobianAssemblePicard(HbsphViscousJacobian jac)
   PetscCall(PetscArrayzero(jac->av, jac->ai[jac->sim->P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[jac->sim->P->n_fluid]));
   if (HbsphOperatorsArePaper(jac->sim)) HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoop, jac);
-  else HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoopOperators, jac, NULL);
+  else HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoopOperators, jac, NULL, NULL);
   PetscCall(BumpState(jac->As));
   PetscCall(BumpState(jac->A));
   PetscCall(PetscLogEventEnd(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
@@ -444,7 +530,16 @@ static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac)
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
   PetscCall(PetscArrayzero(jac->av, jac->ai[P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[P->n_fluid]));
-  HBSPH_DIM_DISPATCH(d, PicardLoopOperators, jac, jac->gq);
+  if (jac->record_valid) {
+    /* the residual at this point recorded its pair terms: its K w dmu become gq (the skin's zero) */
+    for (PetscInt i = 0; i < P->n_fluid; i++) {
+      PetscCall(PetscArraycpy(&jac->gq[sim->N->offset[i]], &jac->rgq[sim->N->offset[i]], sim->N->act[i] - sim->N->offset[i]));
+      PetscCall(PetscArrayzero(&jac->gq[sim->N->act[i]], sim->N->offset[i + 1] - sim->N->act[i]));
+    }
+    HBSPH_DIM_DISPATCH(d, PicardLoopOperators, jac, jac->gq, jac->rc);
+    jac->record_valid = PETSC_FALSE; /* the record is now gq: used once */
+    jac->record_uses++;
+  } else HBSPH_DIM_DISPATCH(d, PicardLoopOperators, jac, jac->gq, NULL);
   if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) {
     PetscReal mu;
     for (PetscInt i = 0; i < P->n_fluid; i++) sim->mu_fn(&sim->rheo, P->gd[i], &mu, &jac->dmu[i]);

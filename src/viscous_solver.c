@@ -38,6 +38,7 @@ struct _n_HbsphViscousSolver {
   PetscBool             predictor;  /* extrapolated initial guess */
   Vec                   U0;         /* the initial guess of the step */
   PetscBool             rtol_change; /* -visc_rtol_change: -snes_rtol also relative to change_norm */
+  PetscBool             pair_record; /* -visc_pair_record: the exact assembly reads the last residual's pair terms */
   PetscReal             change_norm; /* ||w (U0 - B)||: the initial guess's change, in the residual's weights */
   PetscBool             continuation;
   PetscReal             cont_gamma0, cont_factor;
@@ -93,6 +94,7 @@ static PetscErrorCode LoadVelocity(HbsphViscousSolver vs, Vec U)
   PetscCall(VecGetArrayRead(U, &u));
   PetscCall(PetscArraycpy(sim->P->u, u, n));
   PetscCall(VecRestoreArrayRead(U, &u));
+  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac));
   PetscCall(HbsphHaloUpdate(sim->D, sim->P, sim->P->u, sim->dim));
   PetscCall(HbsphComputeShearRate(sim, sim->P->u, vs->G));
   vs->loaded = PETSC_TRUE;
@@ -132,7 +134,12 @@ static PetscErrorCode FormFunction(SNES snes, Vec U, Vec F, void *ctx)
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_RESIDUAL, 0, 0, 0, 0));
   vs->work.residuals++;
   PetscCall(LoadVelocity(vs, U));
-  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  {
+    PetscReal *rc, *rgq; /* the pair terms, for an exact assembly at this point (FormJacobian) */
+    PetscCall(HbsphViscousJacobianRecordBegin(vs->jac, &rc, &rgq));
+    PetscCall(HbsphComputeViscousAccelerationRecord(sim, P->u, P->av, rc, rgq));
+    PetscCall(HbsphViscousJacobianRecordEnd(vs->jac));
+  }
   PetscCall(VecGetArrayRead(vs->B, &b));
   PetscCall(VecGetArray(F, &f));
   for (PetscInt i = 0; i < P->n_fluid; i++) {
@@ -567,8 +574,12 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
     PetscCheck(v->picard_fallback >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " is out of range: allowed >= 0", v->picard_fallback);
     PetscCheck(v->picard_fallback == 0 || newton, sim->comm, PETSC_ERR_USER_INPUT, "-visc_picard_fallback %" PetscInt_FMT " needs -visc_solver newton with a Jacobian other than the Picard matrix: allowed 0 here", v->picard_fallback);
   }
+  v->pair_record = PETSC_TRUE;
+  PetscCall(PetscOptionsBool("-visc_pair_record", "With the operator options' exact Jacobian (-visc_jacobian exact): each residual keeps its pair viscosity terms (2 reals per neighbour pair), and the Jacobian assembled at its point reads them instead of evaluating the pair shear rates and the rheology again (the same values bitwise)", "", v->pair_record, &v->pair_record, NULL));
   PetscOptionsEnd();
   PetscCall(HbsphViscousJacobianCreate(sim, (PetscBool)(v->jtype == HBSPH_VISC_JACOBIAN_EXACT || v->jtype == HBSPH_VISC_JACOBIAN_ASSEMBLED), &v->jac));
+  PetscCall(HbsphViscousJacobianSetRecord(v->jac, v->pair_record));
+  PetscCall(HbsphViscousJacobianGetRecord(v->jac, &v->pair_record)); /* kept only where it applies */
   PetscCall(SNESCreate(sim->comm, &v->snes));
   PetscCall(ApplyPreset(v));
   /* the options before the layout's matrices: a bad one is refused before anything is assembled (and
@@ -638,6 +649,7 @@ PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs)
   PetscFunctionBeginUser;
   if (sim->lists_changed) PetscCall(SetUpLayout(vs));
   vs->loaded = PETSC_FALSE; /* P->u is u* now, not the content of any vector */
+  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac)); /* a new step's positions and densities */
   if (sim->theta < 1.0) PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
   PetscCall(VecGetArray(vs->B, &b));
   PetscCall(VecGetArray(vs->U, &u));
@@ -754,12 +766,14 @@ static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *co
     sim->rheo.gamma0  = save.gamma0 * s;
     sim->rheo.m       = save.m / s;
     vs->loaded        = PETSC_FALSE;
+    PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac)); /* another regularisation */
     PetscCall(SolveOnce(vs, converged));
     vs->work.continuation_stages++;
     if (!*converged) break;
   }
   sim->rheo  = save;
   vs->loaded = PETSC_FALSE;
+  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac));
   PetscFunctionReturn(0);
 }
 
@@ -867,6 +881,13 @@ PetscErrorCode HbsphViscousSolverGetJacobianType(HbsphViscousSolver vs, HbsphVis
   PetscFunctionReturn(0);
 }
 
+PetscErrorCode HbsphViscousSolverGetPairRecord(HbsphViscousSolver vs, PetscBool *pair_record)
+{
+  PetscFunctionBeginUser;
+  *pair_record = vs->pair_record;
+  PetscFunctionReturn(0);
+}
+
 PetscErrorCode HbsphViscousSolverGetRtolChange(HbsphViscousSolver vs, PetscBool *rtol_change)
 {
   PetscFunctionBeginUser;
@@ -962,6 +983,7 @@ static PetscErrorCode ReplaySetup(HbsphViscousSolver vs, const HbsphViscousSetup
   sim->dt          = rec->dt;
   sim->rheo.gamma0 = rec->gamma0;
   sim->rheo.m      = rec->m;
+  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac));
   PetscCall(HbsphComputeShearRate(sim, P->u, vs->G));
   /* as FormJacobian assembled it then: the exact Jacobian's pass rounds As's values its own way */
   if (rec->exact) PetscCall(HbsphViscousJacobianAssembleExact(vs->jac, vs->G));

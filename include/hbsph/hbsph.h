@@ -250,6 +250,7 @@ PetscErrorCode HbsphComputeFreeSurface(HbsphSim sim);
 PetscErrorCode HbsphComputeShift(HbsphSim sim);
 /* viscous.c */
 PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av);
+PetscErrorCode HbsphComputeViscousAccelerationRecord(HbsphSim sim, const PetscReal *u, PetscReal *av, PetscReal *c, PetscReal *gq);
 /* viscous_solver.c */
 PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs);
 PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs);
@@ -262,6 +263,7 @@ PetscErrorCode HbsphViscousSolverGetJacobian(HbsphViscousSolver vs, HbsphViscous
 PetscErrorCode HbsphViscousSolverGetWork(HbsphViscousSolver vs, HbsphViscousWork *work);
 PetscErrorCode HbsphViscousSolverGetJacobianType(HbsphViscousSolver vs, HbsphViscJacobianType *type);
 PetscErrorCode HbsphViscousSolverGetRtolChange(HbsphViscousSolver vs, PetscBool *rtol_change); /* -visc_rtol_change */
+PetscErrorCode HbsphViscousSolverGetPairRecord(HbsphViscousSolver vs, PetscBool *pair_record); /* -visc_pair_record, where it applies */
 /* viscous_jacobian.c */
 PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphViscousJacobian *jac);
 PetscErrorCode HbsphViscousJacobianDestroy(HbsphViscousJacobian *jac);
@@ -271,6 +273,12 @@ PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const
 PetscErrorCode HbsphViscousJacobianMult(HbsphViscousJacobian jac, Vec x, Vec y);
 PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J);
 PetscErrorCode HbsphViscousJacobianGetPicard(HbsphViscousJacobian jac, Mat *As, Mat *A);
+PetscErrorCode HbsphViscousJacobianSetRecord(HbsphViscousJacobian jac, PetscBool record);
+PetscErrorCode HbsphViscousJacobianGetRecord(HbsphViscousJacobian jac, PetscBool *record);
+PetscErrorCode HbsphViscousJacobianRecordBegin(HbsphViscousJacobian jac, PetscReal **c, PetscReal **gq);
+PetscErrorCode HbsphViscousJacobianRecordEnd(HbsphViscousJacobian jac);
+PetscErrorCode HbsphViscousJacobianRecordInvalidate(HbsphViscousJacobian jac);
+PetscErrorCode HbsphViscousJacobianGetRecordUses(HbsphViscousJacobian jac, PetscInt *uses);
 /* timeloop.c */
 PetscErrorCode HbsphSimRun(HbsphSim sim);
 PetscErrorCode HbsphSimComputeDt(HbsphSim sim);

@@ -469,9 +469,33 @@ static PetscErrorCode TestExactJacobian(HbsphSim sim)
   for (PetscInt i = 0; i < P->n_fluid; i++) gdmin = PetscMin(gdmin, P->gd[i]);
   PetscCall(MPIU_Allreduce(&gdmin, &ggdmin, 1, MPIU_REAL, MPIU_MIN, sim->comm));
   PetscCall(HbsphViscousJacobianAssemblePicard(jac));
-  PetscCall(HbsphViscousJacobianAssembleExact(jac, G));
-  PetscCall(HbsphViscousJacobianMult(jac, V, Jv));
-  PetscCall(MatMult(A, V, Av));
+  {
+    /* The operator options' assembly at the residual's point takes that residual's pair terms
+       (-visc_pair_record, the default): it must be the one evaluated anew, bitwise, the Picard matrix and
+       the product alike; the second assembly finds the record used. The central differences below test
+       the first. */
+    PetscBool record;
+    PetscInt  uses0, uses1, uses2;
+    PetscReal nd;
+    PetscCall(HbsphViscousJacobianGetRecord(jac, &record));
+    PetscCall(HbsphViscousJacobianGetRecordUses(jac, &uses0));
+    PetscCall(HbsphViscousJacobianAssembleExact(jac, G));
+    PetscCall(HbsphViscousJacobianGetRecordUses(jac, &uses1));
+    PetscCall(HbsphViscousJacobianMult(jac, V, Jv));
+    PetscCall(MatMult(A, V, Av));
+    PetscCall(HbsphViscousJacobianAssembleExact(jac, G));
+    PetscCall(HbsphViscousJacobianGetRecordUses(jac, &uses2));
+    PetscCall(HbsphViscousJacobianMult(jac, V, Fm));
+    PetscCall(MatMult(A, V, FD));
+    CHECK(uses1 == uses0 + (record ? 1 : 0) && uses2 == uses1, "pair record: used %" PetscInt_FMT " and %" PetscInt_FMT " times by the two assemblies (expected %d and 0)", uses1 - uses0, uses2 - uses1, record ? 1 : 0);
+    CHECK(record == (PetscBool)!HbsphOperatorsArePaper(sim), "pair record: kept %d with the %s operators", (int)record, HbsphOperatorsArePaper(sim) ? "paper's" : "options'");
+    PetscCall(VecAXPY(Fm, -1.0, Jv));
+    PetscCall(VecNorm(Fm, NORM_INFINITY, &nd));
+    CHECK(nd == 0.0, "exact Jacobian from the residual's record against the one evaluated anew: |J v - J' v| = %g (bitwise expected)", (double)nd);
+    PetscCall(VecAXPY(FD, -1.0, Av));
+    PetscCall(VecNorm(FD, NORM_INFINITY, &nd));
+    CHECK(nd == 0.0, "Picard matrix from the residual's record against the one evaluated anew: |A v - A' v| = %g (bitwise expected)", (double)nd);
+  }
   /* central differences, step eps |V| = 1e-5: a shear-rate change of about eps / dx = 2e-4 1/s against the
      smallest shear rate (checked below to be above 0.1 1/s, 100 gd0): truncation (eps gd'/gd)^2 ~ 1e-6 relative
      at worst, round-off 1e-16 / 1e-5 ~ 1e-11 */

@@ -156,7 +156,18 @@ hbsph_run_test(run_default_ny21 2 CHECKS --max err_l2_rel=0.0095 --equal steady=
 hbsph_run_test(run_rtol_change_off_ny21 2 CHECKS --min snes_per_step=1.9 --equal visc_rtol_change=false
   ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 -visc_rtol_change 0 FIXTURES_SETUP rtol_change_off)
 hbsph_run_test(run_rtol_change_ny21 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_rtol_change_off_ny21 1e-5 --max snes_per_step=1.7
-  --equal visc_rtol_change=true ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 FIXTURES_REQUIRED rtol_change_off)
+  --equal visc_rtol_change=true --equal visc_pair_record=true --min assemblies_from_record=1
+  ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 FIXTURES_REQUIRED rtol_change_off FIXTURES_SETUP pair_record)
+# -visc_pair_record (the default): the exact Jacobian assembled at the last residual's point from that
+# residual's pair terms is the one evaluated anew, bitwise: the same profile byte for byte and the same
+# iteration counts with the record off. The run above assembled from the record (assemblies_from_record on
+# rank 0: every assembly of these 400 steps was at the last residual's point, 1.4 per step); this one never.
+# (Both paths evaluate the same inline pair term, in viscous.c and in viscous_jacobian.c; a build whose
+# compiler fuses multiply-adds differently in the two files, -march with FMA, may differ by round-off.)
+hbsph_run_test(run_pair_record_off_ny21 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_rtol_change_ny21 0
+  --same-key ${HBSPH_RUN_OUT}/run_rtol_change_ny21 snes_iterations --same-key ${HBSPH_RUN_OUT}/run_rtol_change_ny21 ksp_iterations
+  --equal visc_pair_record=false --max assemblies_from_record=0
+  ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 -visc_pair_record 0 FIXTURES_REQUIRED pair_record)
 # ... stable at 11 rows: to t = 16 s, twice the time at which, without the background pressure, the first
 # fluid row next to each wall began to buckle (t = 8 s; failed solves from t = 10.8 s): no failed solve
 # (the first one switches the AMG smoother) and the error within the band measured over t = 3-40 s
