@@ -288,7 +288,6 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   HbsphViscousWork       work  = {0};
   HbsphViscJacobianType  jtype = HBSPH_VISC_JACOBIAN_PICARD;
   PetscBool              rtol_change = PETSC_FALSE, pair_record = PETSC_FALSE;
-  PetscInt               record_uses = 0;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_IO));
@@ -315,11 +314,6 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(HbsphViscousSolverGetJacobianType(sim->vs, &jtype));
     PetscCall(HbsphViscousSolverGetRtolChange(sim->vs, &rtol_change));
     PetscCall(HbsphViscousSolverGetPairRecord(sim->vs, &pair_record));
-    {
-      HbsphViscousJacobian jac;
-      PetscCall(HbsphViscousSolverGetJacobian(sim->vs, &jac, NULL));
-      PetscCall(HbsphViscousJacobianGetRecordUses(jac, &record_uses));
-    }
   }
   PetscCall(HbsphSummaryAddString(S, "scene", sim->scene.name));
   PetscCall(HbsphSummaryAddInt(S, "dim", sim->dim));
@@ -367,7 +361,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(HbsphSummaryAddString(S, "visc_jacobian", HbsphViscJacobianTypes[jtype]));
     PetscCall(HbsphSummaryAddBool(S, "visc_rtol_change", rtol_change));
     PetscCall(HbsphSummaryAddBool(S, "visc_pair_record", pair_record));
-    PetscCall(HbsphSummaryAddInt(S, "assemblies_from_record", record_uses)); /* of this process, from its start */
+    PetscCall(HbsphSummaryAddInt(S, "assemblies_from_record", work.assemblies_from_record)); /* of this process */
     PetscCall(HbsphSummaryAddReal(S, "residuals_per_step", w * work.residuals));
     PetscCall(HbsphSummaryAddReal(S, "assemblies_per_step", w * work.assemblies));
     PetscCall(HbsphSummaryAddReal(S, "pc_setups_per_step", w * work.pc_setups));

@@ -53,12 +53,11 @@ struct _n_HbsphViscousJacobian {
   PetscBool  ops, ops_viscous; /* ops_viscous: some pair viscosity depends on the shear rate (on any rank) */
   PetscReal *gq, *ulin, *Glin, *dG;
   /* the residual's record of the operator options' pair terms (HbsphComputeViscousAccelerationRecord): per
-     pair of the fluid rows within the support c_ij = K_ij w_ij mu_ij and K_ij w_ij (d mu/d gd)_ij, valid
-     while the particles hold the residual's point; an assembly there reads them instead of evaluating the
-     pair shear rates and the rheology again (-visc_pair_record) */
-  PetscBool  record, record_valid;
+     pair of the fluid rows within the support c_ij = K_ij w_ij mu_ij and K_ij w_ij (d mu/d gd)_ij; an
+     assembly at the residual's point reads them instead of evaluating the pair shear rates and the rheology
+     again (-visc_pair_record) */
+  PetscBool  record;
   PetscReal *rc, *rgq;
-  PetscInt   record_uses; /* assemblies made from a record */
   PetscInt   cap_pairs, cap_local;
   PetscBool  merged; /* some row lists a neighbour twice (two periodic images in reach): the product takes A x from As */
 };
@@ -91,40 +90,14 @@ PetscErrorCode HbsphViscousJacobianGetRecord(HbsphViscousJacobian jac, PetscBool
   PetscFunctionReturn(0);
 }
 
-/* A residual about to be evaluated: the arrays it records c_ij and K_ij w_ij (d mu/d gd)_ij into, per pair of
-   the fluid rows within the support (NULL, NULL: no record kept), the record invalid until
-   HbsphViscousJacobianRecordEnd. */
-PetscErrorCode HbsphViscousJacobianRecordBegin(HbsphViscousJacobian jac, PetscReal **c, PetscReal **gq)
+/* The arrays a residual records c_ij and K_ij w_ij (d mu/d gd)_ij into, per pair of the fluid rows within the
+   support (NULL, NULL: no record kept). Whether they hold the particles' present state is the caller's to
+   know (the viscous solver's loaded velocity), and it says so to HbsphViscousJacobianAssembleExact. */
+PetscErrorCode HbsphViscousJacobianGetRecordArrays(HbsphViscousJacobian jac, PetscReal **c, PetscReal **gq)
 {
   PetscFunctionBeginUser;
-  jac->record_valid = PETSC_FALSE;
-  *c                = jac->record ? jac->rc : NULL;
-  *gq               = jac->record ? jac->rgq : NULL;
-  PetscFunctionReturn(0);
-}
-
-/* The residual recorded its pair terms at the particles' present state: the next exact assembly, if the
-   state has not changed (HbsphViscousJacobianRecordInvalidate), takes them. */
-PetscErrorCode HbsphViscousJacobianRecordEnd(HbsphViscousJacobian jac)
-{
-  PetscFunctionBeginUser;
-  jac->record_valid = (PetscBool)(jac->record && jac->rc);
-  PetscFunctionReturn(0);
-}
-
-/* The particles' state changed (a new velocity, step or layout): the record no longer holds. */
-PetscErrorCode HbsphViscousJacobianRecordInvalidate(HbsphViscousJacobian jac)
-{
-  PetscFunctionBeginUser;
-  if (jac) jac->record_valid = PETSC_FALSE;
-  PetscFunctionReturn(0);
-}
-
-/* The number of exact assemblies taken from a residual's record. */
-PetscErrorCode HbsphViscousJacobianGetRecordUses(HbsphViscousJacobian jac, PetscInt *uses)
-{
-  PetscFunctionBeginUser;
-  *uses = jac->record_uses;
+  *c  = jac->record ? jac->rc : NULL;
+  *gq = jac->record ? jac->rgq : NULL;
   PetscFunctionReturn(0);
 }
 
@@ -188,7 +161,6 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
 
   PetscFunctionBeginUser;
   PetscCall(DestroyMatrices(jac));
-  jac->record_valid = PETSC_FALSE;
   PetscCallMPI(MPI_Scan(&nf, &fend, 1, MPIU_INT, MPI_SUM, sim->comm));
   jac->fstart = fend - nf;
   jac->merged = PETSC_FALSE;
@@ -519,7 +491,7 @@ HBSPH_INLINE void ExactLoop(const PetscInt d, HbsphViscousJacobian jac, const Pe
 /* The operator options' exact Jacobian at the current velocity (P->u with its halo, the gradients P->G and
    shear rates of that velocity): the Picard matrix with K_ij w_ij (d mu/d gd)_ij per pair in one pass, and
    the linearisation point kept (the residuals of a line search overwrite P). */
-static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac)
+static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac, PetscBool from_record)
 {
   HbsphSim        sim = jac->sim;
   HbsphParticles *P   = sim->P;
@@ -530,15 +502,13 @@ static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac)
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
   PetscCall(PetscArrayzero(jac->av, jac->ai[P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[P->n_fluid]));
-  if (jac->record_valid) {
+  if (from_record && jac->record) {
     /* the residual at this point recorded its pair terms: its K w dmu become gq (the skin's zero) */
     for (PetscInt i = 0; i < P->n_fluid; i++) {
       PetscCall(PetscArraycpy(&jac->gq[sim->N->offset[i]], &jac->rgq[sim->N->offset[i]], sim->N->act[i] - sim->N->offset[i]));
       PetscCall(PetscArrayzero(&jac->gq[sim->N->act[i]], sim->N->offset[i + 1] - sim->N->act[i]));
     }
     HBSPH_DIM_DISPATCH(d, PicardLoopOperators, jac, jac->gq, jac->rc);
-    jac->record_valid = PETSC_FALSE; /* the record is now gq: used once */
-    jac->record_uses++;
   } else HBSPH_DIM_DISPATCH(d, PicardLoopOperators, jac, jac->gq, NULL);
   if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) {
     PetscReal mu;
@@ -558,13 +528,15 @@ static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac)
   PetscFunctionReturn(0);
 }
 
-/* The Picard matrix and the exact Jacobian's coefficients (replaces HbsphViscousJacobianAssemblePicard). */
-PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const PetscReal *G)
+/* The Picard matrix and the exact Jacobian's coefficients (replaces HbsphViscousJacobianAssemblePicard);
+   from_record: the particles hold the point of the last residual, whose pair terms the operator options'
+   assembly then reads (HbsphViscousJacobianGetRecordArrays; the same values bitwise). */
+PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const PetscReal *G, PetscBool from_record)
 {
   PetscFunctionBeginUser;
   PetscCheck(jac->exact, jac->sim->comm, PETSC_ERR_ARG_WRONGSTATE, "The exact Jacobian was not set up");
   if (jac->ops) {
-    PetscCall(AssembleExactOperators(jac));
+    PetscCall(AssembleExactOperators(jac, from_record));
     PetscFunctionReturn(0);
   }
   PetscCall(RefreshSlots(jac));

@@ -35,6 +35,7 @@ struct _n_HbsphViscousSolver {
   PetscReal            *G;          /* velocity gradients of the velocity in P */
   PetscInt              capG;
   PetscBool             loaded;     /* P->u (with halo, shear rates, viscosities, G) is the last vector loaded */
+  PetscBool             recorded;   /* ... and the residual there recorded its pair terms (-visc_pair_record) */
   PetscBool             predictor;  /* extrapolated initial guess */
   Vec                   U0;         /* the initial guess of the step */
   PetscBool             rtol_change; /* -visc_rtol_change: -snes_rtol also relative to change_norm */
@@ -94,10 +95,10 @@ static PetscErrorCode LoadVelocity(HbsphViscousSolver vs, Vec U)
   PetscCall(VecGetArrayRead(U, &u));
   PetscCall(PetscArraycpy(sim->P->u, u, n));
   PetscCall(VecRestoreArrayRead(U, &u));
-  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac));
   PetscCall(HbsphHaloUpdate(sim->D, sim->P, sim->P->u, sim->dim));
   PetscCall(HbsphComputeShearRate(sim, sim->P->u, vs->G));
-  vs->loaded = PETSC_TRUE;
+  vs->loaded   = PETSC_TRUE;
+  vs->recorded = PETSC_FALSE;
   PetscFunctionReturn(0);
 }
 
@@ -136,9 +137,9 @@ static PetscErrorCode FormFunction(SNES snes, Vec U, Vec F, void *ctx)
   PetscCall(LoadVelocity(vs, U));
   {
     PetscReal *rc, *rgq; /* the pair terms, for an exact assembly at this point (FormJacobian) */
-    PetscCall(HbsphViscousJacobianRecordBegin(vs->jac, &rc, &rgq));
+    PetscCall(HbsphViscousJacobianGetRecordArrays(vs->jac, &rc, &rgq));
     PetscCall(HbsphComputeViscousAccelerationRecord(sim, P->u, P->av, rc, rgq));
-    PetscCall(HbsphViscousJacobianRecordEnd(vs->jac));
+    vs->recorded = (PetscBool)(rc != NULL);
   }
   PetscCall(VecGetArrayRead(vs->B, &b));
   PetscCall(VecGetArray(F, &f));
@@ -170,7 +171,10 @@ static PetscErrorCode FormJacobian(SNES snes, Vec U, Mat J, Mat Pmat, void *ctx)
   vs->work.assemblies++;
   vs->exact_assembly = (PetscBool)(J == vs->J && (vs->jtype == HBSPH_VISC_JACOBIAN_EXACT || vs->jtype == HBSPH_VISC_JACOBIAN_ASSEMBLED));
   if (vs->exact_assembly) {
-    PetscCall(HbsphViscousJacobianAssembleExact(vs->jac, vs->G)); /* with the Picard matrix */
+    /* at the last residual's point (loaded and not changed since: every change of the state clears loaded) */
+    const PetscBool from_record = (PetscBool)(vs->loaded && vs->recorded);
+    PetscCall(HbsphViscousJacobianAssembleExact(vs->jac, vs->G, from_record)); /* with the Picard matrix */
+    if (from_record) vs->work.assemblies_from_record++;
     if (vs->jtype == HBSPH_VISC_JACOBIAN_ASSEMBLED) {
       Mat Jnew;
       PetscCall(HbsphViscousJacobianGetAssembled(vs->jac, &Jnew));
@@ -649,7 +653,6 @@ PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs)
   PetscFunctionBeginUser;
   if (sim->lists_changed) PetscCall(SetUpLayout(vs));
   vs->loaded = PETSC_FALSE; /* P->u is u* now, not the content of any vector */
-  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac)); /* a new step's positions and densities */
   if (sim->theta < 1.0) PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
   PetscCall(VecGetArray(vs->B, &b));
   PetscCall(VecGetArray(vs->U, &u));
@@ -766,14 +769,12 @@ static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *co
     sim->rheo.gamma0  = save.gamma0 * s;
     sim->rheo.m       = save.m / s;
     vs->loaded        = PETSC_FALSE;
-    PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac)); /* another regularisation */
     PetscCall(SolveOnce(vs, converged));
     vs->work.continuation_stages++;
     if (!*converged) break;
   }
   sim->rheo  = save;
   vs->loaded = PETSC_FALSE;
-  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac));
   PetscFunctionReturn(0);
 }
 
@@ -983,10 +984,10 @@ static PetscErrorCode ReplaySetup(HbsphViscousSolver vs, const HbsphViscousSetup
   sim->dt          = rec->dt;
   sim->rheo.gamma0 = rec->gamma0;
   sim->rheo.m      = rec->m;
-  PetscCall(HbsphViscousJacobianRecordInvalidate(vs->jac));
+  vs->recorded     = PETSC_FALSE; /* P holds the recorded state, not the last residual's */
   PetscCall(HbsphComputeShearRate(sim, P->u, vs->G));
   /* as FormJacobian assembled it then: the exact Jacobian's pass rounds As's values its own way */
-  if (rec->exact) PetscCall(HbsphViscousJacobianAssembleExact(vs->jac, vs->G));
+  if (rec->exact) PetscCall(HbsphViscousJacobianAssembleExact(vs->jac, vs->G, PETSC_FALSE));
   else PetscCall(HbsphViscousJacobianAssemblePicard(vs->jac));
   vs->exact_assembly = rec->exact;
   PetscCall(HbsphViscousJacobianGetPicard(vs->jac, &As, NULL));

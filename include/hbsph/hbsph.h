@@ -57,6 +57,7 @@ typedef struct {
   PetscInt64     solves;     /* viscous solves (one per time step, plus retries) */
   PetscInt64     residuals;  /* residual evaluations (also those of matrix-free products) */
   PetscInt64     assemblies; /* Picard (and exact Jacobian) assemblies */
+  PetscInt64     assemblies_from_record; /* exact assemblies from the last residual's pair terms (-visc_pair_record) */
   PetscInt64     pc_setups;  /* set-ups of the scalar preconditioner */
   PetscInt64     ksp_its;    /* Krylov iterations */
   PetscInt64     continuation_stages; /* solves of the continuation in the regularisation (-visc_continuation) */
@@ -269,16 +270,13 @@ PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphVi
 PetscErrorCode HbsphViscousJacobianDestroy(HbsphViscousJacobian *jac);
 PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac);
 PetscErrorCode HbsphViscousJacobianAssemblePicard(HbsphViscousJacobian jac);
-PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const PetscReal *G);
+PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const PetscReal *G, PetscBool from_record);
 PetscErrorCode HbsphViscousJacobianMult(HbsphViscousJacobian jac, Vec x, Vec y);
 PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J);
 PetscErrorCode HbsphViscousJacobianGetPicard(HbsphViscousJacobian jac, Mat *As, Mat *A);
 PetscErrorCode HbsphViscousJacobianSetRecord(HbsphViscousJacobian jac, PetscBool record);
 PetscErrorCode HbsphViscousJacobianGetRecord(HbsphViscousJacobian jac, PetscBool *record);
-PetscErrorCode HbsphViscousJacobianRecordBegin(HbsphViscousJacobian jac, PetscReal **c, PetscReal **gq);
-PetscErrorCode HbsphViscousJacobianRecordEnd(HbsphViscousJacobian jac);
-PetscErrorCode HbsphViscousJacobianRecordInvalidate(HbsphViscousJacobian jac);
-PetscErrorCode HbsphViscousJacobianGetRecordUses(HbsphViscousJacobian jac, PetscInt *uses);
+PetscErrorCode HbsphViscousJacobianGetRecordArrays(HbsphViscousJacobian jac, PetscReal **c, PetscReal **gq);
 /* timeloop.c */
 PetscErrorCode HbsphSimRun(HbsphSim sim);
 PetscErrorCode HbsphSimComputeDt(HbsphSim sim);

@@ -472,22 +472,16 @@ static PetscErrorCode TestExactJacobian(HbsphSim sim)
   {
     /* The operator options' assembly at the residual's point takes that residual's pair terms
        (-visc_pair_record, the default): it must be the one evaluated anew, bitwise, the Picard matrix and
-       the product alike; the second assembly finds the record used. The central differences below test
-       the first. */
+       the product alike. The central differences below test the first. */
     PetscBool record;
-    PetscInt  uses0, uses1, uses2;
     PetscReal nd;
     PetscCall(HbsphViscousJacobianGetRecord(jac, &record));
-    PetscCall(HbsphViscousJacobianGetRecordUses(jac, &uses0));
-    PetscCall(HbsphViscousJacobianAssembleExact(jac, G));
-    PetscCall(HbsphViscousJacobianGetRecordUses(jac, &uses1));
+    PetscCall(HbsphViscousJacobianAssembleExact(jac, G, PETSC_TRUE));
     PetscCall(HbsphViscousJacobianMult(jac, V, Jv));
     PetscCall(MatMult(A, V, Av));
-    PetscCall(HbsphViscousJacobianAssembleExact(jac, G));
-    PetscCall(HbsphViscousJacobianGetRecordUses(jac, &uses2));
+    PetscCall(HbsphViscousJacobianAssembleExact(jac, G, PETSC_FALSE));
     PetscCall(HbsphViscousJacobianMult(jac, V, Fm));
     PetscCall(MatMult(A, V, FD));
-    CHECK(uses1 == uses0 + (record ? 1 : 0) && uses2 == uses1, "pair record: used %" PetscInt_FMT " and %" PetscInt_FMT " times by the two assemblies (expected %d and 0)", uses1 - uses0, uses2 - uses1, record ? 1 : 0);
     CHECK(record == (PetscBool)!HbsphOperatorsArePaper(sim), "pair record: kept %d with the %s operators", (int)record, HbsphOperatorsArePaper(sim) ? "paper's" : "options'");
     PetscCall(VecAXPY(Fm, -1.0, Jv));
     PetscCall(VecNorm(Fm, NORM_INFINITY, &nd));
