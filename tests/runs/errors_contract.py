@@ -46,12 +46,14 @@ def main():
     if os.path.exists(os.path.join(a.out, "never")):
         failures.append("a refused run created its -output_dir")
 
-    # Internal failures: PETSc's trace from each rank, PETSc's own exit (not the refusal's 64).
+    # Internal failures: PETSc's trace, PETSc's own exit (not the refusal's 64). Each rank prints its trace and
+    # leaves main without MPI_Finalize; the first to leave ends the job (Open MPI kills the others, as after
+    # PETSc's own MPI_Abort), so which rank's trace is shown is a race: any one rank's whole trace passes.
     for mode, text in [("internal", "a deliberate internal error"), ("late", "an argument error after the input phase")]:
         p, codes, lines, _ = run(mode, a.driver, ["-mode", mode])
         if p.returncode in (0, 64):
             failures.append(f"{mode}: exit code {p.returncode}, expected PETSc's error code")
-        if not re.search(r"\[0\]PETSC ERROR: " + text, p.stdout) or "#1 Body()" not in p.stdout:
+        if not re.search(r"\[\d+\]PETSC ERROR: " + text, p.stdout) or not re.search(r"\[\d+\]PETSC ERROR: #1 Body\(\)", p.stdout):
             failures.append(f"{mode}: no PETSc trace with the message and the frames")
         if "hbsph: error:" in p.stdout:
             failures.append(f"{mode}: an internal failure was shown as a refusal")
