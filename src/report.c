@@ -288,6 +288,8 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   HbsphViscousWork       work  = {0};
   HbsphViscJacobianType  jtype = HBSPH_VISC_JACOBIAN_PICARD;
   PetscBool              rtol_change = PETSC_FALSE, pair_record = PETSC_FALSE;
+  PetscInt               stag_its = 0;
+  PetscReal              stag_ratio = 0.0;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(HBSPH_STAGE_IO));
@@ -313,6 +315,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(HbsphViscousSolverGetWork(sim->vs, &work));
     PetscCall(HbsphViscousSolverGetJacobianType(sim->vs, &jtype));
     PetscCall(HbsphViscousSolverGetRtolChange(sim->vs, &rtol_change));
+    PetscCall(HbsphViscousSolverGetStagnation(sim->vs, &stag_its, &stag_ratio));
     PetscCall(HbsphViscousSolverGetPairRecord(sim->vs, &pair_record));
   }
   PetscCall(HbsphSummaryAddString(S, "scene", sim->scene.name));
@@ -368,6 +371,9 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(HbsphSummaryAddInt(S, "continuation_stages", work.continuation_stages));
     PetscCall(HbsphSummaryAddInt(S, "smoother_switches", work.smoother_switches));
     PetscCall(HbsphSummaryAddInt(S, "picard_fallbacks", work.picard_fallbacks));
+    PetscCall(HbsphSummaryAddInt(S, "visc_stagnation_its", stag_its));
+    PetscCall(HbsphSummaryAddReal(S, "visc_stagnation_ratio", stag_ratio));
+    PetscCall(HbsphSummaryAddInt(S, "stagnations", work.stagnations));
     PetscCall(HbsphSummaryAddReal(S, "residual_seconds_per_step", w * work.t_residual));
     PetscCall(HbsphSummaryAddReal(S, "assembly_seconds_per_step", w * work.t_assembly));
     PetscCall(HbsphSummaryAddReal(S, "pc_setup_seconds_per_step", w * work.t_pc_setup));

@@ -41,6 +41,11 @@ struct _n_HbsphViscousSolver {
   PetscBool             rtol_change; /* -visc_rtol_change: -snes_rtol also relative to change_norm */
   PetscBool             pair_record; /* -visc_pair_record: the exact assembly reads the last residual's pair terms */
   PetscReal             change_norm; /* ||w (U0 - B)||: the initial guess's change, in the residual's weights */
+  PetscInt              stag_its;    /* -visc_stagnation_its: a solve fails after this many iterations in a row (0: no test) ... */
+  PetscReal             stag_ratio;  /* ... each of which left ||F|| above this fraction of the last */
+  PetscBool             stag_on;     /* the test applies to the present solve (the first of a step) */
+  PetscInt              stag_count;  /* such iterations in a row in the present solve */
+  PetscReal             stag_fnorm;  /* ||F|| of the last iteration */
   PetscBool             continuation;
   PetscReal             cont_gamma0, cont_factor;
   PetscInt              picard_fallback; /* Picard iterations after a failed Newton solve (0: none) */
@@ -317,7 +322,18 @@ static PetscErrorCode SetComponentPC(HbsphViscousSolver vs, KSP ksp)
    below rtol of the step's change. At 21 rows, steps 370-400: ||F(u0)|| = 5.6e-5 with the predictor and
    ||F(u*)|| = 0.118 without it; one Newton iteration gives 2.2e-7 (1.9e-6 of the change), the second
    7.5e-12, which SNES's test waited for. At steady state the change stays theta dt |a_v|, the body
-   force's share of the step, so the bound does not fade. */
+   force's share of the step, so the bound does not fade.
+   -visc_stagnation_its: also failed (DIVERGED_LOCAL_MIN) after stag_its iterations in a row that each left
+   ||F|| above stag_ratio of the last, so that the continuation in the regularisation takes over at once.
+   At 41 rows and gd0 = 1e-8 the full Newton step raises ||F|| 3.4-fold (the viscosity's jump by tau0/gd0
+   across gd0 makes the linear model wrong a step off its point) and the bt line search's short steps then
+   take ||F|| from 1.5773e-5 to 1.5771e-5 in ten iterations, on to -snes_max_it 100, where the continuation
+   converges in about 30. The ratio 0.999: the continuation's stage at gd0 = 1e-5 there lowers ||F|| by
+   1.0% per iteration for six iterations before Newton's fast convergence (0.9 stopped it, and 15 of 20
+   steps went on to the Picard fall-back). Only the first solve of a step is tested: the continuation's
+   stages at 11 rows creep by 1e-4 of ||F|| per iteration for a few iterations and then converge at once
+   (the yielded set settles), where the test sent them to the Picard fall-back and cut dt once in 400
+   steps. */
 static PetscErrorCode ConvergedStep(SNES snes, PetscInt it, PetscReal xnorm, PetscReal snorm, PetscReal fnorm, SNESConvergedReason *reason, void *ctx)
 {
   HbsphViscousSolver vs = (HbsphViscousSolver)ctx;
@@ -327,16 +343,28 @@ static PetscErrorCode ConvergedStep(SNES snes, PetscInt it, PetscReal xnorm, Pet
   PetscFunctionBeginUser;
   PetscCall(SNESConvergedDefault(snes, it, xnorm, snorm, fnorm, reason, NULL));
   if (*reason != SNES_CONVERGED_ITERATING) PetscFunctionReturn(0);
-  if (it == 0) { /* -snes_force_iteration: as SNESConvergedDefault, no convergence before one iteration */
-    PetscBool force;
-    PetscCall(SNESGetForceIteration(snes, &force));
-    if (force) PetscFunctionReturn(0);
+  if (vs->rtol_change) {
+    PetscBool force = PETSC_FALSE;
+    if (it == 0) PetscCall(SNESGetForceIteration(snes, &force)); /* as SNESConvergedDefault: no convergence before one iteration */
+    PetscCall(SNESGetTolerances(snes, &atol, &rtol, &stol, &maxit, &maxf));
+    if (!force && fnorm <= rtol * vs->change_norm) {
+      PetscCall(PetscInfo(snes, "Converged: ||F|| %g <= rtol %g times the initial guess's change %g\n", (double)fnorm, (double)rtol, (double)vs->change_norm));
+      *reason = SNES_CONVERGED_FNORM_RELATIVE;
+      PetscFunctionReturn(0);
+    }
   }
-  PetscCall(SNESGetTolerances(snes, &atol, &rtol, &stol, &maxit, &maxf));
-  if (fnorm <= rtol * vs->change_norm) {
-    PetscCall(PetscInfo(snes, "Converged: ||F|| %g <= rtol %g times the initial guess's change %g\n", (double)fnorm, (double)rtol, (double)vs->change_norm));
-    *reason = SNES_CONVERGED_FNORM_RELATIVE;
+  if (it == 0) vs->stag_count = 0;
+  else if (vs->stag_on) {
+    vs->stag_count = fnorm > vs->stag_ratio * vs->stag_fnorm ? vs->stag_count + 1 : 0;
+    if (vs->stag_count >= vs->stag_its) {
+      /* DIVERGED_LOCAL_MIN is also SNES's own reason for a small ||J^T F||: the info line tells them apart */
+      PetscCall(PetscInfo(snes, "Stagnated (-visc_stagnation_its): %" PetscInt_FMT " iterations in a row each left ||F|| above %g of the last (now %g)\n", vs->stag_count, (double)vs->stag_ratio, (double)fnorm));
+      vs->work.stagnations++;
+      *reason = SNES_DIVERGED_LOCAL_MIN;
+      PetscFunctionReturn(0);
+    }
   }
+  vs->stag_fnorm = fnorm;
   PetscFunctionReturn(0);
 }
 
@@ -358,7 +386,7 @@ static PetscErrorCode ApplyPreset(HbsphViscousSolver vs)
      step on average, and 100 stopped its first solve and, after it, the continuation's last stages (94
      iterations at gd0 = 1e-7). */
   PetscCall(SNESSetTolerances(vs->snes, 1e-14 * PetscMax(sim->scene.u_ref, 1e-3) * PetscSqrtReal((PetscReal)PetscMax(sim->n_fluid_global, 1)), 1e-5, 1e-12, linear ? 1000 : 100, 100000));
-  if (vs->rtol_change) PetscCall(SNESSetConvergenceTest(vs->snes, ConvergedStep, vs, NULL));
+  if (vs->rtol_change || vs->stag_its > 0) PetscCall(SNESSetConvergenceTest(vs->snes, ConvergedStep, vs, NULL));
   /* matrix-free differences of the residual as the Newton operator, the Picard matrix the preconditioner's */
   if (vs->jtype == HBSPH_VISC_JACOBIAN_MF) PetscCall(SNESSetUseMatrixFree(vs->snes, PETSC_TRUE, PETSC_FALSE));
   if (sim->visc_preset != HBSPH_VISC_SOLVER_FIXEDPOINT) PetscCall(SetComponentPC(vs, ksp));
@@ -545,6 +573,12 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
   PetscCall(PetscOptionsBool("-visc_predictor", "Start the nonlinear solve from the extrapolation of the last two steps (else from u*)", "", v->predictor, &v->predictor, NULL));
   v->rtol_change = (PetscBool)(sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON);
   PetscCall(PetscOptionsBool("-visc_rtol_change", "Converged also when ||F|| <= snes_rtol ||w (u0 - u*)||, the initial guess's change from u* (about the step's viscous change theta dt a_v), not only when ||F|| <= snes_rtol ||F(u0)||: a good predictor is not solved snes_rtol past its own small residual", "", v->rtol_change, &v->rtol_change, NULL));
+  v->stag_its = sim->visc_preset == HBSPH_VISC_SOLVER_NEWTON ? 3 : 0;
+  PetscCall(PetscOptionsInt("-visc_stagnation_its", "The first viscous solve of a step has failed (and the continuation in the regularisation or the Picard fall-back takes over) after this many iterations in a row that each left ||F|| above -visc_stagnation_ratio of the last (0: no such test; tested only where one of them applies)", "", v->stag_its, &v->stag_its, NULL));
+  PetscCheck(v->stag_its >= 0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_stagnation_its %" PetscInt_FMT " is out of range: allowed >= 0", v->stag_its);
+  v->stag_ratio = 0.999;
+  PetscCall(PetscOptionsReal("-visc_stagnation_ratio", "With -visc_stagnation_its: the fraction of the last ||F|| above which an iteration counts as without progress", "", v->stag_ratio, &v->stag_ratio, NULL));
+  PetscCheck(v->stag_ratio > 0.0 && v->stag_ratio < 1.0, sim->comm, PETSC_ERR_USER_INPUT, "-visc_stagnation_ratio %g is out of range: allowed (0, 1)", (double)v->stag_ratio);
   /* newton: the exact Jacobian where its pieces exist (HbsphOperatorsHaveExactJacobian), else matrix-free
      differences of the residual; both with the Picard matrix as the preconditioner's operator */
   v->jtype = HBSPH_VISC_JACOBIAN_PICARD;
@@ -594,6 +628,7 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
     PetscBool user_test;
     PetscCall(PetscOptionsHasName(NULL, NULL, "-snes_convergence_test", &user_test));
     if (user_test) v->rtol_change = PETSC_FALSE;
+    if (user_test) v->stag_its = 0;
   }
   PetscCall(SetUpLayout(v));
   {
@@ -745,23 +780,36 @@ static PetscErrorCode SolveOnce(HbsphViscousSolver vs, PetscBool *converged)
    from the solution of the one before. Near the Bingham limit the viscosity of the regularised model jumps
    by tau0/gd0 across gd0 and Newton's linear model fails a step off its point (the line search stalls with
    the residual far from zero); a step of the sequence changes the viscosity by at most the factor. */
+/* The number of continuation stages after the first, K (none: -1): how much stronger than the model's the
+   first stage's regularisation is, in factors of -visc_continuation_factor. */
+static PetscErrorCode ContinuationStages(HbsphViscousSolver vs, PetscInt *K)
+{
+  HbsphSim  sim = vs->sim;
+  PetscBool papa, newtonian;
+  PetscReal ratio = vs->cont_gamma0 / sim->rheo.gamma0; /* how much stronger the first stage is */
+
+  PetscFunctionBeginUser;
+  *K = -1;
+  /* by name: the rheology functions are static inline, so their addresses differ between translation units
+     (comparing sim->mu_fn with them never matched, and Papanastasiou had no continuation) */
+  PetscCall(PetscStrcmp(sim->rheology_name, "papanastasiou", &papa));
+  PetscCall(PetscStrcmp(sim->rheology_name, "newtonian", &newtonian));
+  if (papa) ratio = PetscMax(ratio, vs->cont_gamma0 * sim->rheo.m); /* its yield term's scale is 1/m */
+  if (newtonian || !vs->continuation || ratio <= 1.0) PetscFunctionReturn(0);
+  *K = (PetscInt)PetscCeilReal(PetscLog10Real(ratio) / PetscLog10Real(vs->cont_factor) - 1e-12);
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode SolveWithContinuation(HbsphViscousSolver vs, PetscBool *converged)
 {
   HbsphSim                  sim  = vs->sim;
   const HbsphRheologyParams save = sim->rheo;
   PetscInt                  K;
-  PetscBool                 papa, newtonian;
-  PetscReal                 ratio = vs->cont_gamma0 / save.gamma0; /* how much stronger the first stage is */
 
   PetscFunctionBeginUser;
   *converged = PETSC_FALSE;
-  /* by name: the rheology functions are static inline, so their addresses differ between translation units
-     (comparing sim->mu_fn with them never matched, and Papanastasiou had no continuation) */
-  PetscCall(PetscStrcmp(sim->rheology_name, "papanastasiou", &papa));
-  PetscCall(PetscStrcmp(sim->rheology_name, "newtonian", &newtonian));
-  if (papa) ratio = PetscMax(ratio, vs->cont_gamma0 * save.m); /* its yield term's scale is 1/m */
-  if (newtonian || !vs->continuation || ratio <= 1.0) PetscFunctionReturn(0);
-  K = (PetscInt)PetscCeilReal(PetscLog10Real(ratio) / PetscLog10Real(vs->cont_factor) - 1e-12);
+  PetscCall(ContinuationStages(vs, &K));
+  if (K < 0) PetscFunctionReturn(0);
   PetscCall(PetscInfo(vs->snes, "Viscous solve failed; continuation in the regularisation through %" PetscInt_FMT " stages\n", K + 1));
   PetscCall(VecCopy(vs->U0, vs->U));
   for (PetscInt k = K; k >= 0; k--) {
@@ -838,7 +886,16 @@ PetscErrorCode HbsphViscousSolverSolve(HbsphViscousSolver vs, PetscBool *converg
   PetscCall(VecCopy(vs->U, vs->U0));
   sim->solves++;
   vs->work.solves++;
+  {
+    /* the stagnation test on the first solve only (see ConvergedStep), and only where a continuation or a
+       Picard fall-back follows: elsewhere a stagnating solve that would have crept to convergence would
+       cut dt instead (the jfnk preset at 11 rows, tau0 = 2.5 and gd0 = 1e-3: no continuation stage) */
+    PetscInt K;
+    PetscCall(ContinuationStages(vs, &K));
+    vs->stag_on = (PetscBool)(vs->stag_its > 0 && (K >= 0 || vs->picard_fallback > 0));
+  }
   PetscCall(SolveOnce(vs, converged));
+  vs->stag_on = PETSC_FALSE;
   if (!*converged && vs->sor_smoother && vs->work.smoother_switches == 1 && !vs->sor_retried) {
     vs->sor_retried = PETSC_TRUE; /* the solve that failed, once more with the new smoother */
     PetscCall(VecCopy(vs->U0, vs->U));
@@ -893,6 +950,14 @@ PetscErrorCode HbsphViscousSolverGetRtolChange(HbsphViscousSolver vs, PetscBool 
 {
   PetscFunctionBeginUser;
   *rtol_change = vs->rtol_change;
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverGetStagnation(HbsphViscousSolver vs, PetscInt *its, PetscReal *ratio)
+{
+  PetscFunctionBeginUser;
+  if (its) *its = vs->stag_its;
+  if (ratio) *ratio = vs->stag_ratio;
   PetscFunctionReturn(0);
 }
 

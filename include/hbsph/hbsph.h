@@ -63,6 +63,7 @@ typedef struct {
   PetscInt64     continuation_stages; /* solves of the continuation in the regularisation (-visc_continuation) */
   PetscInt64     smoother_switches;   /* switches of the scalar AMG to SOR smoothing after a failed linear solve (0 or 1) */
   PetscInt64     picard_fallbacks;    /* Picard fall-backs after a failed Newton solve (-visc_picard_fallback), the failed ones included */
+  PetscInt64     stagnations;         /* solves stopped by the stagnation test (-visc_stagnation_its) */
   PetscLogDouble t_residual, t_assembly, t_pc_setup, t_ksp, t_solve;
 } HbsphViscousWork;
 
@@ -264,6 +265,7 @@ PetscErrorCode HbsphViscousSolverGetJacobian(HbsphViscousSolver vs, HbsphViscous
 PetscErrorCode HbsphViscousSolverGetWork(HbsphViscousSolver vs, HbsphViscousWork *work);
 PetscErrorCode HbsphViscousSolverGetJacobianType(HbsphViscousSolver vs, HbsphViscJacobianType *type);
 PetscErrorCode HbsphViscousSolverGetRtolChange(HbsphViscousSolver vs, PetscBool *rtol_change); /* -visc_rtol_change */
+PetscErrorCode HbsphViscousSolverGetStagnation(HbsphViscousSolver vs, PetscInt *its, PetscReal *ratio); /* -visc_stagnation_its, _ratio */
 PetscErrorCode HbsphViscousSolverGetPairRecord(HbsphViscousSolver vs, PetscBool *pair_record); /* -visc_pair_record, where it applies */
 /* viscous_jacobian.c */
 PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphViscousJacobian *jac);

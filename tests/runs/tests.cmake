@@ -168,6 +168,27 @@ hbsph_run_test(run_pair_record_off_ny21 2 CHECKS --same-profile ${HBSPH_RUN_OUT}
   --same-key ${HBSPH_RUN_OUT}/run_rtol_change_ny21 snes_iterations --same-key ${HBSPH_RUN_OUT}/run_rtol_change_ny21 ksp_iterations
   --equal visc_pair_record=false --max assemblies_from_record=0
   ARGS ${BENCH_DEFAULT} -ny 21 -max_steps 400 -ksp_rtol 1e-4 -visc_pair_record 0 FIXTURES_REQUIRED pair_record)
+# -visc_stagnation_its (the newton preset's default 3, ratio 0.999): near the Bingham limit (11 rows,
+# gd0 = 1e-8, 400 steps from rest) the first Newton solve of many steps creeps (||F|| lowered by 2e-5 of
+# itself per iteration) until -snes_max_it; stopped after 3 such iterations, the continuation in the
+# regularisation takes over at once. Its stages start from the step's initial guess either way, so the steps
+# are those of the run without the test to the nonlinear tolerance (on 2 ranks the profiles differ by
+# 1.7e-6 of each column's max: bound 1e-5; on 1 rank the same error to all 10 digits) with fewer Newton and
+# GMRES iterations: on 2 ranks 3.08 against 4.72 Newton (25 against 53 GMRES) per step, on 1 rank 3.33 against 6.31
+# (bounds 3.9 and 4.2); 12 stagnations (bound >= 1).
+hbsph_run_test(run_stagnation_off_g1e8_ny11 2 CHECKS --min snes_per_step=4.2 --max stagnations=0 --equal visc_stagnation_its=0
+  --equal status=\"ok\" ARGS ${BENCH_DEFAULT} -ny 11 -hb_gamma0 1e-8 -max_steps 400 -visc_stagnation_its 0 FIXTURES_SETUP stagnation_off)
+hbsph_run_test(run_stagnation_g1e8_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}/run_stagnation_off_g1e8_ny11 1e-5 --max snes_per_step=3.9
+  --min stagnations=1 --equal visc_stagnation_its=3 --equal status=\"ok\"
+  ARGS ${BENCH_DEFAULT} -ny 11 -hb_gamma0 1e-8 -max_steps 400 FIXTURES_REQUIRED stagnation_off)
+# The start-up trial solve (src/preflight.c) leaves no trace: at gd0 = 1e-8 it fails with GAMG's default
+# smoother, and its switch to SOR (set in the options database) used to carry over, so that the run started
+# with SOR and reported 0 switches; now the first step fails and switches by itself (measured on 2 ranks:
+# 1 switch; the build before the fix: 0).
+hbsph_run_test(run_preflight_no_leak_g1e8_ny11 2 CHECKS --equal smoother_switches=1 --equal status=\"ok\"
+  ARGS ${BENCH_DEFAULT} -ny 11 -hb_gamma0 1e-8 -max_steps 3)
+hbsph_run_test(bad_stagnation_ratio 2 CHECKS "--fail=-visc_stagnation_ratio 1: allowed \\(0, 1\\)" ARGS ${BENCH_DEFAULT} -visc_stagnation_ratio 1)
+hbsph_run_test(bad_stagnation_its 2 CHECKS "--fail=-visc_stagnation_its -1: allowed >= 0" ARGS ${BENCH_DEFAULT} -visc_stagnation_its -1)
 # ... stable at 11 rows: to t = 16 s, twice the time at which, without the background pressure, the first
 # fluid row next to each wall began to buckle (t = 8 s; failed solves from t = 10.8 s): no failed solve
 # (the first one switches the AMG smoother) and the error within the band measured over t = 3-40 s
