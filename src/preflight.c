@@ -225,16 +225,6 @@ PetscErrorCode HbsphPreflightSolver(HbsphSim sim)
   ierr = HbsphViscousSolverSolve(sim->vs, &converged);
   PetscCall(HbsphErrorsTrialEnd());
   PetscCall(ierr);
-  {
-    /* a trial that failed switched the AMG's smoother through the options database (the switch outlives
-       the solver): taken back, so that the run starts as without the trial and counts its own switch */
-    HbsphViscousWork work;
-    PetscCall(HbsphViscousSolverGetWork(sim->vs, &work));
-    if (work.smoother_switches) {
-      PetscCall(PetscOptionsClearValue(NULL, "-scalar_mg_levels_ksp_type"));
-      PetscCall(PetscOptionsClearValue(NULL, "-scalar_mg_levels_pc_type"));
-    }
-  }
 
   PetscCall(PetscArraycpy(P->u, u, n * d));
   PetscCall(PetscArraycpy(P->uold, uold, n * d));

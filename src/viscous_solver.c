@@ -56,6 +56,7 @@ struct _n_HbsphViscousSolver {
   PetscBool pc_valid, pc_weak;
   PetscBool sor_retried;  /* the solve that made the switch was repeated */
   PetscBool sor_smoother; /* the scalar AMG's level smoothers were switched to SOR after a failed linear solve */
+  PetscBool sor_options;  /* ... through options this solver set (SetSORSmootherOptions), taken back when it is destroyed */
   /* What the scalar preconditioner was built from (for a bitwise restart, HbsphViscousSolverSetState): the
      set-up that made the AMG hierarchy (GAMG keeps its interpolation for later set-ups,
      -scalar_pc_gamg_reuse_interpolation, default true) and, when it is kept across steps, the latest one. */
@@ -660,6 +661,12 @@ PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs)
 {
   PetscFunctionBeginUser;
   if (!*vs) PetscFunctionReturn(0);
+  if ((*vs)->sor_options) {
+    /* the options database outlives the solver: a solver made after this one (the run's, after the
+       start-up trial of src/preflight.c) starts with GAMG's own smoother and counts its own switch */
+    PetscCall(PetscOptionsClearValue(NULL, "-scalar_mg_levels_ksp_type"));
+    PetscCall(PetscOptionsClearValue(NULL, "-scalar_mg_levels_pc_type"));
+  }
   PetscCall(SNESDestroy(&(*vs)->snes));
   PetscCall(KSPDestroy(&(*vs)->ksps));
   PetscCall(MatDestroy(&(*vs)->J));
@@ -722,11 +729,12 @@ PetscErrorCode HbsphViscousSolverPrepare(HbsphViscousSolver vs)
    After the first failed solve (of any reason) the scalar solver is rebuilt with
    -scalar_mg_levels_ksp_type richardson -scalar_mg_levels_pc_type sor for the rest of the run, unless the
    user chose a smoother or another scalar preconditioner. */
-static PetscErrorCode SetSORSmootherOptions(void)
+static PetscErrorCode SetSORSmootherOptions(HbsphViscousSolver vs)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscOptionsSetValue(NULL, "-scalar_mg_levels_ksp_type", "richardson"));
   PetscCall(PetscOptionsSetValue(NULL, "-scalar_mg_levels_pc_type", "sor"));
+  vs->sor_options = PETSC_TRUE;
   PetscFunctionReturn(0);
 }
 
@@ -742,7 +750,7 @@ static PetscErrorCode SwitchToSORSmoother(HbsphViscousSolver vs)
   PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_ksp_type", &user_ksp));
   PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_pc_type", &user_pc));
   if (!gamg || user_ksp || user_pc) PetscFunctionReturn(0);
-  PetscCall(SetSORSmootherOptions());
+  PetscCall(SetSORSmootherOptions(vs));
   PetscCall(PetscPrintf(vs->sim->comm, "step %" PetscInt_FMT ": viscous solve failed with the AMG's default smoother; SOR smoothing from now on (-scalar_mg_levels_pc_type sor)\n", vs->sim->step));
   PetscCall(KSPDestroy(&vs->ksps)); /* built anew, with the options, at the next set-up */
   vs->pc_valid     = PETSC_FALSE;
@@ -1086,7 +1094,7 @@ PetscErrorCode HbsphViscousSolverSetState(HbsphViscousSolver vs, const HbsphVisc
     PetscCall(PetscStrcmp(type, PCGAMG, &gamg));
     PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_ksp_type", &user_ksp));
     PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_pc_type", &user_pc));
-    if (gamg && sim->visc_preset != HBSPH_VISC_SOLVER_JACOBI && !user_ksp && !user_pc) PetscCall(SetSORSmootherOptions());
+    if (gamg && sim->visc_preset != HBSPH_VISC_SOLVER_JACOBI && !user_ksp && !user_pc) PetscCall(SetSORSmootherOptions(vs));
     vs->sor_smoother = PETSC_TRUE;
   }
   vs->sor_retried = state->sor_retried;
