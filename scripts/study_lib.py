@@ -172,12 +172,12 @@ def event_times(log, events, stages=None):
 # None for no pair loop). Event times are inclusive (a pair loop's own halo updates are in it).
 PHASES_EXPLICIT = [("neighbour_search", "NeighbourSearch", "all"), ("eos_wall", "EOSWallPressure", "wall"),
                    ("density_gradient", "DensityGradient", "fluid"), ("continuity", "Continuity", "fluid"),
-                   ("pressure", "PressureForce", "fluid"), ("shear_rate", "ShearRateMuEff", "fluid"),
-                   ("viscous_explicit", "ViscExplicit", "fluid"), ("halo", "HaloUpdate", None)]
+                   ("pressure", "PressureForce", "fluid"), ("operator_geometry", "OperatorGeometry", "fluid"),
+                   ("shear_rate", "ShearRateMuEff", "fluid"), ("viscous_explicit", "ViscExplicit", "fluid"), ("halo", "HaloUpdate", None)]
 PHASES_IMPLICIT = [("visc_residual", "ViscResidual", "fluid"), ("visc_matrix", "ViscMatrix", "fluid"),
                    ("visc_solve", "ViscSolve", None)]
 # The physics pair loops of an explicit step (what the issue calls the explicit terms).
-EXPLICIT_TERMS = ["EOSWallPressure", "DensityGradient", "Continuity", "PressureForce", "ShearRateMuEff", "ViscExplicit"]
+EXPLICIT_TERMS = ["EOSWallPressure", "DensityGradient", "Continuity", "PressureForce", "OperatorGeometry", "ShearRateMuEff", "ViscExplicit"]
 
 # Estimated work per pair of each pair loop in dimension d, counted from the source (src/neighbours.c,
 # eos_wall.c, continuity.c, pressure.c, rheology.c, viscous.c, viscous_solver.c): floating-point
@@ -191,6 +191,8 @@ def pair_costs(d):
         "density_gradient": {"flop": 5 * d + 2 * d * d + 1, "sqrt": 0, "stream": 12, "gather_bytes": 8 * d + 24, "gathers": 4},  # kind x vol rho
         "continuity": {"flop": 8 * d + 7, "sqrt": 0, "stream": 12, "gather_bytes": 24 * d + 24, "gathers": 6},  # x u vol kind rho gradrho
         "pressure": {"flop": 3 * d + 3, "sqrt": 0, "stream": 12, "gather_bytes": 8 * d + 16, "gathers": 3},  # x mass prho2
+        # the operator options' gradient matrix and normalisation (src/operators.c; not with the paper's)
+        "operator_geometry": {"flop": 2 * d * d + 3 * d + 12, "sqrt": 0, "stream": 12, "gather_bytes": 8 * d + 40, "gathers": 5},  # x kind vol mass rho
         "shear_rate": {"flop": 4 * d + 2 * d * d, "sqrt": 0, "stream": 12, "gather_bytes": 16 * d + 16, "gathers": 4},  # x vol kind u
         "viscous_explicit": {"flop": 5 * d + 11, "sqrt": 0, "stream": 12, "gather_bytes": 16 * d + 32, "gathers": 6},  # x kind mu mass rho u
         "visc_residual": {"flop": 9 * d + 11 + 2 * d * d, "sqrt": 0, "stream": 24, "gather_bytes": 32 * d + 48, "gathers": 10},  # shear rate + viscous term

@@ -12,7 +12,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study_lib as L  # noqa: E402
 
 EVENTS = ["Partition", "Migrate", "HaloBuild", "HaloUpdate", "NeighbourSearch", "EOSWallPressure", "DensityGradient",
-          "Continuity", "PressureForce", "ShearRateMuEff", "ViscExplicit", "ViscResidual", "ViscMatrix", "ViscSolve",
+          "Continuity", "PressureForce", "OperatorGeometry", "ShearRateMuEff", "ViscExplicit", "ViscResidual", "ViscMatrix", "ViscSolve",
           "Output", "Report"]
 NOTE = ("Event times are PETSc's maxima over ranks, summed over stages, and inclusive: ViscSolve contains the "
         "ViscResidual, ViscMatrix and ShearRateMuEff calls (and their HaloUpdates) made inside the nonlinear solve, "

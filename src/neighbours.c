@@ -135,7 +135,10 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
    (density gradient, continuity, pressure, shear rate, viscous term, every residual of the implicit
    solve) run many times, so the square root and the kernel polynomial are evaluated once per step. Each
    row is partitioned at the same time, pairs within the support first (act[i]), branch-free: every pair
-   is written to both places and the counters advance by the test's outcome. */
+   is written to both places and the counters advance by the test's outcome. That pass runs only on the
+   rows where a pair entered or left the support since the last call; on the others (nearly all, most
+   steps) F is written in place and the partition stands (callgrind, 81 rows, 30 explicit steps: the kernel
+   update's instructions 708 M -> 500 M; 3D, 21 rows, 20 steps: -4%). */
 /* A row's pairs within the support back in the order of the build (neighbour cell, then index), F along:
    insertion sort, after a change of the row's support in which the pairs kept are in order and those that
    entered follow in order, so it is a merge. */
@@ -177,6 +180,17 @@ HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const H
     PetscInt       w     = start; /* pairs within the support so far; q - w outside */
     PetscInt       flips = 0;     /* pairs that entered or left the support since the last call */
     for (PetscInt k = 0; k < d; k++) xi[k] = x[i * d + k];
+    /* First F in place, counting the pairs whose side of the support changed: none (most rows, most
+       steps), and the row's partition stands as it is, F included (beyond act[i] c t^3 = -0 as below) */
+    for (PetscInt q = start; q < end; q++) {
+      const PetscReal *xj = &x[idx[q] * d];
+      PetscReal        r2 = 0.0;
+      for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
+      const PetscReal t = PetscMax(1.0 - half_invh * PetscSqrtReal(r2), 0.0);
+      F[q]              = c * t * t * t;
+      flips += (t > 0.0) != (q < aprev);
+    }
+    if (!flips) continue;
     for (PetscInt q = start; q < end; q++) {
       const PetscInt      j  = idx[q];
       const unsigned char o  = cell[q];
@@ -189,7 +203,6 @@ HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const H
       F[w]        = c * t * t * t;
       out[q - w]  = j;
       outc[q - w] = o;
-      flips += (t > 0.0) != (q < aprev);
       w += t > 0.0;
     }
     act[i] = w;
@@ -198,7 +211,7 @@ HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const H
       cell[w + k] = outc[k];
       F[w + k]    = c * 0.0; /* as computed: -0 */
     }
-    if (flips) SortPairs(&idx[start], &cell[start], &F[start], w - start);
+    SortPairs(&idx[start], &cell[start], &F[start], w - start);
   }
 }
 

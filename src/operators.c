@@ -13,37 +13,46 @@ HBSPH_INLINE void OperatorGeometryLoop(const PetscInt d, HbsphSim sim)
   const PetscBool corrected = (PetscBool)(sim->shear_gradient != HBSPH_GRADIENT_SPH);
   const PetscBool deconv    = (PetscBool)(sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED);
   const PetscBool quadratic = (PetscBool)(sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
+  const PetscBool need_R    = sim->need_R;
+  const HbsphViscOperator op = sim->visc_op;
   const PetscInt  ns        = HbsphSymSize(d);
+  /* the arrays and constants in locals, the pairs within the support only ([offset, act): those with
+     F != 0, in the list's order, so the sums are bitwise those over the whole row with F == 0 skipped) */
+  const PetscReal *restrict x = P->x, *restrict vol = P->vol, *restrict mass = P->mass, *restrict rho = P->rho, *restrict kind = P->kind, *restrict Fq = sim->N->F;
+  const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
+  const PetscReal eta2 = sim->eta2;
 
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal M[9] = {0}, nl = 0.0, Mc[HBSPH_SYM_MAX * HBSPH_SYM_MAX] = {0}, M1[HBSPH_MAX_DIM] = {0, 0, 0}, M2[9] = {0};
+    PetscReal M[9] = {0}, nl = 0.0, Mc[HBSPH_SYM_MAX * HBSPH_SYM_MAX] = {0}, M1[HBSPH_MAX_DIM] = {0, 0, 0}, M2[9] = {0}, xi[HBSPH_MAX_DIM];
+    const PetscReal rhoi = rho[i];
     if (!corrected)
       for (PetscInt a = 0; a < d; a++) M[a * d + a] = 1.0;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      const PetscReal F = sim->N->F[q];
-      if (F == 0.0) continue;
+    for (PetscInt a = 0; a < d; a++) xi[a] = x[i * d + a];
+    for (PetscInt q = offset[i]; q < act[i]; q++) {
+      const PetscInt  j = idx[q];
+      const PetscReal F = Fq[q];
+      const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID); /* HbsphIsFluid */
       PetscReal       rij[HBSPH_MAX_DIM], rji[HBSPH_MAX_DIM], e[HBSPH_MAX_DIM];
-      const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+      const PetscReal r2 = HbsphPairSeparation(d, xi, &x[j * d], rij);
       for (PetscInt a = 0; a < d; a++) rji[a] = -rij[a];
-      if (sim->need_R) {
+      if (need_R) {
         PetscBool add = corrected;
         for (PetscInt a = 0; a < d; a++) e[a] = corrected ? rji[a] : 0.0;
-        if (quadratic && !HbsphIsFluid(P, j)) {
+        if (quadratic && !fluid) {
           PetscReal v[HBSPH_MAX_DIM], n[HBSPH_MAX_DIM];
           (void)HbsphWallPairGeometry(sim, i, j, n);
           HbsphQuadraticWallVector(d, HbsphWallBeta(sim, i, j), P->wdist[j], n, rji, v);
           for (PetscInt a = 0; a < d; a++) e[a] -= v[a];
           add = PETSC_TRUE;
         }
-        if (add) HbsphGradientMatrixAdd(d, P->vol[j], F, rij, e, M);
+        if (add) HbsphGradientMatrixAdd(d, vol[j], F, rij, e, M);
       }
-      if (deconv && HbsphIsFluid(P, j)) HbsphInterpolationMomentsAdd(d, P->vol[j], HbsphKernelW(&sim->kernel, PetscSqrtReal(r2)), rji, M1, M2);
-      if (sim->visc_op != HBSPH_VISC_OP_MORRIS) {
+      if (deconv && fluid) HbsphInterpolationMomentsAdd(d, vol[j], HbsphKernelW(&sim->kernel, PetscSqrtReal(r2)), rji, M1, M2);
+      if (op != HBSPH_VISC_OP_MORRIS) {
         /* rho_i K: the moments are those of the Laplacian, K without the 1/rho_i of the acceleration (n_i = 1
            in the continuum at any rho0; without rho_i the viscous term came out rho0 times too large) */
-        const PetscReal K = P->rho[i] * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
-        if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) nl += HbsphLaplacianMoment(d, K, r2);
+        const PetscReal K = rhoi * HbsphViscousK(mass[j], rhoi, rho[j], F, r2, eta2);
+        if (op == HBSPH_VISC_OP_NORMALISED) nl += HbsphLaplacianMoment(d, K, r2);
         else HbsphConsistentMatrixAdd(d, K, rij, r2, Mc);
       }
     }
@@ -91,7 +100,9 @@ PetscErrorCode HbsphUpdateOperatorGeometry(HbsphSim sim)
 {
   PetscFunctionBeginUser;
   if (!sim->need_R && sim->visc_op == HBSPH_VISC_OP_MORRIS) PetscFunctionReturn(0); /* the paper's operators */
+  PetscCall(PetscLogEventBegin(HBSPH_EVENT_OPERATOR_GEOMETRY, 0, 0, 0, 0));
   HBSPH_DIM_DISPATCH(sim->P->dim, OperatorGeometryLoop, sim);
   if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) PetscCall(HbsphHaloUpdate(sim->D, sim->P, sim->P->nlap, 1));
+  PetscCall(PetscLogEventEnd(HBSPH_EVENT_OPERATOR_GEOMETRY, 0, 0, 0, 0));
   PetscFunctionReturn(0);
 }

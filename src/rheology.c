@@ -77,24 +77,31 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphS
 
 /* The operator options (any but the paper's): the velocity gradient G_i = S_i R_i of operators.h (kept in
    P->G), and the shear rate and viscosity of the owned fluid particles. */
-HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u, PetscReal *Gdst, PetscReal *Gout, PetscBool viscosity)
+HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const PetscReal *u_, PetscReal *Gdst, PetscReal *Gout, PetscBool viscosity)
 {
   HbsphParticles *P = sim->P;
+  /* the arrays and the row's own data in restrict locals (the stores to Gdst and Gout come after the row's
+     pairs), the pairs within the support ([offset, act): F != 0) */
+  const PetscReal *restrict x = P->x, *restrict u = u_, *restrict vol = P->vol, *restrict kind = P->kind, *restrict Fq = sim->N->F;
+  const PetscInt *restrict offset = sim->N->offset, *restrict act = sim->N->act, *restrict idx = sim->N->idx;
+  const PetscBool need_R = sim->need_R;
 
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal S[9] = {0}, G[9];
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) { /* the pairs within the support */
-      const PetscInt j = sim->N->idx[q];
-      PetscReal      rij[HBSPH_MAX_DIM], du[HBSPH_MAX_DIM];
-      (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij); /* F(r) is cached per pair */
-      const PetscReal F = sim->N->F[q];
-      if (F == 0.0) continue;
-      if (HbsphIsFluid(P, j))
-        for (PetscInt a = 0; a < d; a++) du[a] = u[j * d + a] - u[i * d + a];
-      else HbsphWallDifference(d, HbsphWallFactor(sim, i, j), &u[i * d], &u[j * d], NULL, NULL, du); /* quadratic: G_i v is in R_i */
-      HbsphGradientAdd(d, P->vol[j], F, rij, du, S);
+    PetscReal S[9] = {0}, G[9], xi[HBSPH_MAX_DIM], ui[HBSPH_MAX_DIM];
+    for (PetscInt a = 0; a < d; a++) {
+      xi[a] = x[i * d + a];
+      ui[a] = u[i * d + a];
     }
-    HbsphGradientApply(d, S, sim->need_R ? &P->R[i * d * d] : NULL, G);
+    for (PetscInt q = offset[i]; q < act[i]; q++) {
+      const PetscInt j = idx[q];
+      PetscReal      rij[HBSPH_MAX_DIM], du[HBSPH_MAX_DIM];
+      (void)HbsphPairSeparation(d, xi, &x[j * d], rij); /* F(r) is cached per pair */
+      if (kind[j] == (PetscReal)HBSPH_KIND_FLUID) /* HbsphIsFluid */
+        for (PetscInt a = 0; a < d; a++) du[a] = u[j * d + a] - ui[a];
+      else HbsphWallDifference(d, HbsphWallFactor(sim, i, j), ui, &u[j * d], NULL, NULL, du); /* quadratic: G_i v is in R_i */
+      HbsphGradientAdd(d, vol[j], Fq[q], rij, du, S);
+    }
+    HbsphGradientApply(d, S, need_R ? &P->R[i * d * d] : NULL, G);
     for (PetscInt k = 0; k < d * d; k++) Gdst[i * d * d + k] = G[k];
     if (Gout)
       for (PetscInt k = 0; k < d * d; k++) Gout[i * d * d + k] = G[k];
@@ -104,6 +111,13 @@ HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const Pet
       sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
     }
   }
+}
+
+/* OptionsShearRateLoop instantiated out of line: inlined into HbsphComputeShearRate beside the paper's loop
+   it made that loop's code 10% longer in 3D (callgrind, -operators paper -dim 3) */
+static HBSPH_NOINLINE void OptionsShearRate(HbsphSim sim, const PetscReal *u, PetscReal *Gdst, PetscReal *Gout, PetscBool viscosity)
+{
+  HBSPH_DIM_DISPATCH(sim->P->dim, OptionsShearRateLoop, sim, u, Gdst, Gout, viscosity);
 }
 
 /* -shear_gradient deconvolved: Gs_i = 2 G_i - <G>_i over the fluid (operators.h), its shear rate and viscosity. */
@@ -140,7 +154,7 @@ PetscErrorCode HbsphComputeVelocityGradient(HbsphSim sim, const PetscReal *u, Pe
 
   PetscFunctionBeginUser;
   PetscCheck(!HbsphOperatorsArePaper(sim), sim->comm, PETSC_ERR_ARG_WRONGSTATE, "HbsphComputeVelocityGradient serves the operator options");
-  HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, G, NULL, PETSC_FALSE);
+  OptionsShearRate(sim, u, G, NULL, PETSC_FALSE);
   PetscCall(PetscArrayzero(&G[P->n_fluid * d * d], (P->n_owned - P->n_fluid) * d * d));
   PetscCall(HbsphHaloUpdate(sim->D, P, G, d * d));
   PetscFunctionReturn(0);
@@ -157,12 +171,12 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_RHEOLOGY, 0, 0, 0, 0));
   if (sim->shear_gradient == HBSPH_GRADIENT_DECONVOLVED) {
-    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, P->G, Gout, PETSC_FALSE);
+    OptionsShearRate(sim, u, P->G, Gout, PETSC_FALSE);
     PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d)); /* <G> reads the neighbours' gradients */
     HBSPH_DIM_DISPATCH(d, DeconvolveLoop, sim);
     if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->Gs, d * d));
   } else if (!HbsphOperatorsArePaper(sim)) {
-    HBSPH_DIM_DISPATCH(d, OptionsShearRateLoop, sim, u, P->G, Gout, PETSC_TRUE);
+    OptionsShearRate(sim, u, P->G, Gout, PETSC_TRUE);
     if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d));
   } else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, sim, u, Gout);
   else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, sim, u, Gout);

@@ -250,7 +250,9 @@ PetscErrorCode HbsphComputePressureAcceleration(HbsphSim sim);
 PetscErrorCode HbsphComputeFreeSurface(HbsphSim sim);
 /* shifting.c */
 PetscErrorCode HbsphComputeShift(HbsphSim sim);
-/* viscous.c */
+/* viscous.c: the viscous acceleration of the explicit step (the operator options' symmetric pair terms once
+   per pair of owned fluid particles), and the implicit residual's (every pair from both rows, optionally
+   recording the pair terms) */
 PetscErrorCode HbsphComputeViscousAcceleration(HbsphSim sim, const PetscReal *u, PetscReal *av);
 PetscErrorCode HbsphComputeViscousAccelerationRecord(HbsphSim sim, const PetscReal *u, PetscReal *av, PetscReal *c, PetscReal *gq);
 /* viscous_solver.c */

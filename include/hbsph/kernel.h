@@ -1,17 +1,13 @@
 /* Quintic Wendland (C2) kernel, PHYSICS.md "Kernel": support 2h, h = 1.5 dx, q = r/h in [0, 2]. */
 #pragma once
 #include <petscsys.h>
+#include <hbsph/inline.h>
 
 #define HBSPH_MAX_DIM 3
 
 /* The pair loops are written once over a dimension argument d and instantiated for d = 2 and d = 3 by
    HBSPH_DIM_DISPATCH(dim, fn, args...) -> fn(2, args...) or fn(3, args...): with d a constant after
    inlining, the compiler unrolls the component loops (measured: see scripts/bench_phases.sh). */
-#if defined(__GNUC__) || defined(__clang__)
-  #define HBSPH_INLINE static inline __attribute__((always_inline))
-#else
-  #define HBSPH_INLINE static inline
-#endif
 #define HBSPH_DIM_DISPATCH(dim, fn, ...) \
   do { \
     if ((dim) == 2) fn(2, __VA_ARGS__); \

@@ -4,6 +4,8 @@
    held at its value at gd0, so mu is continuous there and d mu / d gd = 0 below. */
 #pragma once
 #include <petscsys.h>
+#include <hbsph/inline.h>
+#include <string.h>
 
 typedef struct {
   PetscReal k;      /* consistency (Pa s^n); the viscosity for Newtonian */
@@ -15,7 +17,19 @@ typedef struct {
 
 typedef void (*HbsphRheologyFn)(const HbsphRheologyParams *, PetscReal gd, PetscReal *mu, PetscReal *dmu);
 
-static inline void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+/* g^(n-1), the power-law factor, for g > 0: the flow indices of the common cases without pow() (about 160
+   instructions a call; with the pair shear rate it is evaluated once per pair and step): n = 1/2
+   (1/sqrt(g): the benchmark's, Park & Zohdi 2019), 3/2 (sqrt(g)) and 2 (g), each within an ulp of pow()
+   (the square root and the division are correctly rounded); pow() for any other n. */
+static inline PetscReal HbsphFlowPower(PetscReal g, PetscReal n)
+{
+  if (n == 0.5) return 1.0 / PetscSqrtReal(g);
+  if (n == 1.5) return PetscSqrtReal(g);
+  if (n == 2.0) return g;
+  return PetscPowReal(g, n - 1.0);
+}
+
+HBSPH_INLINE void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   (void)gd;
   *mu  = p->k;
@@ -23,16 +37,16 @@ static inline void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscRea
 }
 
 /* Herschel-Bulkley: mu = k gd^(n-1) + tau0 / gd for gd >= gd0, constant below. */
-static inline void HbsphRheologyHerschelBulkley(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE void HbsphRheologyHerschelBulkley(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal g   = gd >= p->gamma0 ? gd : p->gamma0;
-  const PetscReal pw  = p->n == 1.0 ? p->k : p->k * PetscPowReal(g, p->n - 1.0);
+  const PetscReal pw  = p->n == 1.0 ? p->k : p->k * HbsphFlowPower(g, p->n);
   *mu                 = pw + p->tau0 / g;
   *dmu                = gd >= p->gamma0 ? ((p->n - 1.0) * pw - p->tau0 / g) / g : 0.0;
 }
 
 /* Bingham: Herschel-Bulkley with n = 1. */
-static inline void HbsphRheologyBingham(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE void HbsphRheologyBingham(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   HbsphRheologyParams q = *p;
   q.n                   = 1.0;
@@ -52,7 +66,7 @@ static inline void HbsphRheologyPowerLaw(const HbsphRheologyParams *p, PetscReal
 static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal g  = gd >= p->gamma0 ? gd : p->gamma0;
-  const PetscReal pw = p->n == 1.0 ? p->k : p->k * PetscPowReal(g, p->n - 1.0);
+  const PetscReal pw = p->n == 1.0 ? p->k : p->k * HbsphFlowPower(g, p->n);
   const PetscReal x  = p->m * gd;
   PetscReal       f, df; /* f(x) = (1 - e^-x) / x and f'(x) */
   if (x < 1e-4) {
@@ -80,7 +94,7 @@ static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, Pets
 static inline void HbsphRheologyBercovierEngelman(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal s2 = gd * gd + p->gamma0 * p->gamma0, s = PetscSqrtReal(s2);
-  const PetscReal pw = p->n == 1.0 ? p->k : p->k * PetscPowReal(s, p->n - 1.0), yd = p->tau0 / s;
+  const PetscReal pw = p->n == 1.0 ? p->k : p->k * HbsphFlowPower(s, p->n), yd = p->tau0 / s;
   *mu                = pw + yd;
   *dmu               = gd * ((p->n - 1.0) * pw - yd) / s2;
 }
@@ -90,4 +104,26 @@ static inline void HbsphRheologyBercovierEngelman(const HbsphRheologyParams *p, 
 static inline PetscBool HbsphYielded(PetscReal tau0, PetscReal mu, PetscReal gd)
 {
   return (PetscBool)(tau0 <= 0.0 || mu * gd > tau0);
+}
+
+/* fn(args..., law) with the rheology law as a constant for the common models, chosen by the -rheology name
+   (a static inline function has an address of its own in each file, so the registry's pointer does not
+   compare equal to this file's), through the registry's pointer mu_fn for the others; a pair loop then
+   inlines the law through HbsphRheologyCall. */
+#define HBSPH_RHEOLOGY_DISPATCH(name, mu_fn, fn, ...) \
+  do { \
+    if (!strcmp((name), "herschel_bulkley")) fn(__VA_ARGS__, HbsphRheologyHerschelBulkley); \
+    else if (!strcmp((name), "bingham")) fn(__VA_ARGS__, HbsphRheologyBingham); \
+    else if (!strcmp((name), "newtonian")) fn(__VA_ARGS__, HbsphRheologyNewtonian); \
+    else fn(__VA_ARGS__, (mu_fn)); \
+  } while (0)
+
+/* law(p, gd, mu, dmu), as direct calls for the models of HBSPH_RHEOLOGY_DISPATCH: with law this file's
+   function as a constant the tests fold and the model is inlined (a call through a constant pointer was not). */
+HBSPH_INLINE void HbsphRheologyCall(HbsphRheologyFn law, const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+{
+  if (law == HbsphRheologyHerschelBulkley) HbsphRheologyHerschelBulkley(p, gd, mu, dmu);
+  else if (law == HbsphRheologyBingham) HbsphRheologyBingham(p, gd, mu, dmu);
+  else if (law == HbsphRheologyNewtonian) HbsphRheologyNewtonian(p, gd, mu, dmu);
+  else law(p, gd, mu, dmu);
 }

@@ -39,6 +39,7 @@ typedef struct {
   PetscReal gd, mu;            /* the pair's shear rate (-shear_rate pair; else -1) and viscosity mu_ij */
   PetscReal dmu;               /* d mu_ij / d gd (-shear_rate pair; else 0) */
   PetscReal kw;                /* K_ij w_ij: c = kw mu_ij (walls at rest or Morris: times f) */
+  PetscReal w, r2;             /* the pair weight w_ij of -visc_operator and |r_ij|^2 */
   PetscBool fluid, quadratic;
 } HbsphViscousPairTerm;
 
@@ -72,8 +73,11 @@ HBSPH_INLINE void HbsphViscousPairKinematics(const PetscInt d, HbsphSim sim, Pet
 }
 
 /* The pair (i, j = N->idx[q]) at the velocities u (owned + ghosts; G_i, and G_j for -shear_rate pair,
-   current). d: the dimension (a constant after the dispatch). */
-HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt q, const PetscReal *u, HbsphViscousPairTerm *t)
+   current), with the rheology law (sim->mu_fn; the pair loops pass it as a constant, HBSPH_RHEOLOGY_DISPATCH,
+   so that it is inlined and what they do not read of it, d mu / d gd, is not computed). d: the dimension
+   (a constant after the dispatch). For a fluid pair everything but K_ij is symmetric in (i, j), bitwise:
+   the explicit step's OptionsHalfLoop (viscous.c) evaluates such a pair once for both rows. */
+HBSPH_INLINE void HbsphViscousPairLaw(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt q, const PetscReal *u, HbsphRheologyFn law, HbsphViscousPairTerm *t)
 {
   const HbsphParticles *P = sim->P;
   const PetscInt        j = sim->N->idx[q];
@@ -87,7 +91,7 @@ HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, P
   HbsphViscousPairKinematics(d, sim, i, j, rij, r2, u, P->G, Gs, t, pair ? Gq : NULL);
   if (pair) {
     t->gd = HbsphShearRate(d, Gq);
-    sim->mu_fn(&sim->rheo, t->gd, &mu, &dmu);
+    HbsphRheologyCall(law, &sim->rheo, t->gd, &mu, &dmu);
   } else {
     t->gd = -1.0;
     mu    = HbsphPairViscosity(sim, i, j);
@@ -96,12 +100,20 @@ HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, P
   t->dmu = dmu;
   if (sim->visc_op == HBSPH_VISC_OP_NORMALISED) w = HbsphNormalisedWeight(P->nlap[i], t->fluid ? P->nlap[j] : -1.0);
   else if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT) w = HbsphConsistentWeight(d, &P->acons[i * HBSPH_SYM_MAX], rij, r2);
+  t->w     = w;
+  t->r2    = r2;
   t->kw    = K * w;
   t->c     = t->kw * mu;
   t->fdiag = t->quadratic ? t->f : 1.0;
   if (!t->fluid && !t->quadratic) {
-    /* c (-f (u_i - U_w)) as (c f) (U_w - u_i): the paper's operators' rounding, pinned bitwise (ctest pin_poiseuille_*) */
+    /* c (-f (u_i - U_w)) as (c f) (U_w - u_i): the rounding of the paper's operators' pair loop (viscous.c ViscousLoop) */
     t->c *= t->f;
     for (PetscInt a = 0; a < d; a++) t->du[a] = -(u[i * d + a] - u[j * d + a]);
   }
+}
+
+/* The pair with the run's rheology law (the matrices, the tests). */
+HBSPH_INLINE void HbsphViscousPair(const PetscInt d, HbsphSim sim, PetscInt i, PetscInt q, const PetscReal *u, HbsphViscousPairTerm *t)
+{
+  HbsphViscousPairLaw(d, sim, i, q, u, sim->mu_fn, t);
 }

@@ -15,7 +15,10 @@
       pair shear rate equals the shear, and the viscous acceleration vanishes (Morris and quadratic walls);
    and, for the paper's operators and the operator options with the pair shear rate (a fluid that is not
    Newtonian):
-   7. the exact Jacobian (the paper's: factored and assembled) equals central differences of the residual.
+   7. the exact Jacobian (the paper's: factored and assembled) equals central differences of the residual;
+   and for every set:
+   8. the explicit step's viscous acceleration (symmetric pair terms once per pair) equals the residual's
+      full loop to round-off, at non-uniform densities and masses.
    Values that depend on a particle are functions of its global id, so ghosts agree with their owners. */
 #include <hbsph/viscous_terms.h>
 
@@ -355,6 +358,52 @@ static PetscErrorCode TestMomentum(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
+/* The explicit step's viscous acceleration (HbsphComputeViscousAcceleration: the operator options' symmetric
+   pair terms once per pair of owned fluid particles, added to both rows) against the residual's full loop
+   (HbsphComputeViscousAccelerationRecord: every pair from both rows), at random velocities, viscosities,
+   densities (1%) and masses (20%), so that K_ij != K_ji: a swapped mass or density in the mirrored term is
+   off by O(1%), the summation order by round-off (bound 1e-13 of the row's sum of pair magnitudes). */
+static PetscErrorCode TestHalfLoop(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim, nl = P->n_owned + P->n_ghost;
+  PetscReal      *mass0, *afull, loc = 0.0, glob;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc2(nl, &mass0, P->n_fluid * d, &afull));
+  PetscCall(PetscArraycpy(mass0, P->mass, nl));
+  for (PetscInt i = 0; i < nl; i++) {
+    P->rho[i] = sim->eos.rho0 * (1.0 + 0.01 * (Hash01(P->gid[i], 31) - 0.5));
+    P->mass[i] *= 1.0 + 0.2 * (Hash01(P->gid[i], 32) - 0.5);
+    P->mu[i] = 0.1 + Hash01(P->gid[i], 33);
+    if (HbsphIsFluid(P, i))
+      for (PetscInt k = 0; k < d; k++) P->u[i * d + k] = Hash01(P->gid[i], 34 + k) - 0.5;
+    else WallVelocity(P, i, &P->u[i * d]);
+  }
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  PetscCall(HbsphUpdateOperatorGeometry(sim));
+  PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  PetscCall(HbsphComputeViscousAccelerationRecord(sim, P->u, afull, NULL, NULL));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal mag = 0.0, e = 0.0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->act[i]; q++) {
+      HbsphViscousPairTerm t;
+      if (d == 2) HbsphViscousPair(2, sim, i, q, P->u, &t);
+      else HbsphViscousPair(3, sim, i, q, P->u, &t);
+      for (PetscInt k = 0; k < d; k++) mag += PetscAbsReal(t.c * t.du[k]);
+    }
+    for (PetscInt k = 0; k < d; k++) e = PetscMax(e, PetscAbsReal(P->av[i * d + k] - afull[i * d + k]));
+    if (mag > 0.0) loc = PetscMax(loc, e / mag);
+  }
+  PetscCall(MPIU_Allreduce(&loc, &glob, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+  CHECK(glob < 1e-13, "explicit viscous acceleration (each pair once) against the full loop: %g of the row's pair magnitudes (tol 1e-13)", (double)glob);
+  PetscCall(PetscPrintf(sim->comm, "explicit viscous acceleration against the full loop: %.3e of the row's pair magnitudes\n", (double)glob));
+  PetscCall(PetscArraycpy(P->mass, mass0, nl));
+  PetscCall(PetscFree2(mass0, afull));
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode TestPicardConsistency(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
@@ -628,6 +677,7 @@ int main(int argc, char **argv)
   PetscCall(TestLinearGradient(sim));
   PetscCall(TestCouetteDisordered(sim));
   PetscCall(TestMomentum(sim));
+  PetscCall(TestHalfLoop(sim));
   PetscCall(TestPicardConsistency(sim));
   {
     HbsphViscJacobianType jtype;

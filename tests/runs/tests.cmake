@@ -364,14 +364,21 @@ hbsph_run_test(bad_lx_huge 2 CHECKS "--fail=-lx 1e300: allowed < 1e9 spacings" A
 
 # The scene interface (issue 11) kept the Poiseuille results: short runs against profiles pinned from the
 # commit before it (tests/data/pin_poiseuille/README.md), with that commit's density update
-# (-time_integrator euler): bit for bit explicit, to the solver's tolerance implicit.
+# (-time_integrator euler): to round-off explicit (bit for bit until 2026-12-23, see below), to the solver's
+# tolerance implicit.
 set(PIN ${CMAKE_SOURCE_DIR}/tests/data/pin_poiseuille)
 set(PINARGS ${BENCH} -ny 11 -time_integrator euler)
-hbsph_run_test(pin_poiseuille_explicit_hb 2 CHECKS --same-profile ${PIN}/explicit_hb 0 ARGS ${PINARGS} -viscous_scheme explicit -max_steps 300)
-hbsph_run_test(pin_poiseuille_explicit_morris 2 CHECKS --same-profile ${PIN}/explicit_morris 0
+# Bit for bit until the power-law factor's fast path (issue 15: g^(-1/2) as 1/sqrt(g), within an ulp of
+# pow(); HbsphFlowPower, test_rheology): measured 3.2e-16 (hb) and 2.8e-17 (morris) of the column maximum
+# after it; bound 1e-12 as in 3D, round-off.
+hbsph_run_test(pin_poiseuille_explicit_hb 2 CHECKS --same-profile ${PIN}/explicit_hb 1e-12 ARGS ${PINARGS} -viscous_scheme explicit -max_steps 300)
+hbsph_run_test(pin_poiseuille_explicit_morris 2 CHECKS --same-profile ${PIN}/explicit_morris 1e-12
   ARGS ${PINARGS} -viscous_scheme explicit -wall_velocity morris -visc_mean harmonic -max_steps 300)
+# The paper's explicit path bit for bit: the same run with n = 0.6 (pow(), not a fast path of the power-law
+# factor) against main's commit 387c09b (tests/data/pin_poiseuille/README.md).
+hbsph_run_test(pin_poiseuille_explicit_hb_n06 2 CHECKS --same-profile ${PIN}/explicit_hb_n06 0 ARGS ${PINARGS} -viscous_scheme explicit -max_steps 300 -hb_n 0.6)
 # In 3D the particle order along the Morton curve and the curve partition (issue 15) change the order in
-# which the pair sums add up: measured 5.5e-16 of the column maximum (the 2D pins stay bit for bit); bound
+# which the pair sums add up: measured 5.5e-16 of the column maximum (pin_poiseuille_explicit_hb_n06 stays bit for bit); bound
 # 1e-12, round-off.
 hbsph_run_test(pin_poiseuille_explicit_3d 2 CHECKS --same-profile ${PIN}/explicit_3d 1e-12 ARGS ${PINARGS} -viscous_scheme explicit -dim 3 -lx 0.3 -max_steps 30)
 hbsph_run_test(pin_poiseuille_implicit 2 CHECKS --same-profile ${PIN}/implicit_tight 1e-9 ARGS ${PINARGS} -max_steps 100 ${TIGHT})
@@ -537,7 +544,7 @@ set(PINC ${CMAKE_SOURCE_DIR}/tests/data/pin_cavity)
 set(CAV -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity.opts -progress_interval 0 -cavity_n 12)
 # Explicit: bit for bit until issue 15's pair loops (a pair entering the support joins its row's active
 # pairs at the end, so the cavity's moving particles sum in another order): measured 1.5e-13 of the
-# column max after it (gammadot), bound 1e-11 (round-off; the Poiseuille pins above stay bitwise).
+# column max after it (gammadot), bound 1e-11 (round-off; pin_poiseuille_explicit_hb_n06 above stays bitwise).
 hbsph_run_test(pin_cavity_explicit 2 CHECKS --same-profile ${PINC}/explicit 1e-11 --same-csv centreline.csv ${PINC}/explicit 1e-11 ARGS ${CAV} -max_steps 300)
 hbsph_run_test(pin_cavity_implicit 2 CHECKS --same-profile ${PINC}/implicit_tight 1e-9 --same-csv centreline.csv ${PINC}/implicit_tight 1e-9
   ARGS ${CAV} -rheology bingham -cavity_bn 10 -viscous_scheme implicit -max_steps 50 ${TIGHT})

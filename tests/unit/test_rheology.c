@@ -115,8 +115,8 @@ static void test_cap_below_gd0(void **state)
 {
   (void)state;
   /* Power law, Bingham, Herschel-Bulkley: below gd0 mu is the constant mu(gd0) and dmu = 0, including
-     gd = 0 (no division by zero). The header evaluates at g = gd0 in that branch, so the values agree to
-     the last bit; 1e-15 relative allows a different order of evaluation. */
+     gd = 0 (no division by zero). The header evaluates at g = gd0 in that branch; 1e-15 relative allows a
+     different order of evaluation and its power-law factor without pow() (HbsphFlowPower, within 2 ulp). */
   const double below[] = {0.0, 1e-300, 1e-9, 0.3e-3, 0.999e-3};
   for (size_t m = 1; m <= 3; m++) {
     const double cap = ref_mu(m, &bench, bench.gamma0);
@@ -285,12 +285,28 @@ static void test_bercovier_engelman(void **state)
   }
 }
 
+/* The power-law factor's fast paths (n = 1/2, 3/2, 2) against pow(g, n - 1) over 20 decades of g, and the
+   general path (n = 0.3, 1.6) equal to it: 1/sqrt(g) rounds twice (the square root, the division), each
+   correctly, so it is within 1 ulp of the exact power and pow() within about half an ulp: bound 2 ulp
+   (4.5e-16 relative); a wrong exponent (g^(-1/2) for g^(1/2)) is off by orders of magnitude. */
+static void test_flow_power(void **state)
+{
+  const double ns[] = {0.5, 1.5, 2.0, 0.3, 1.6};
+  (void)state;
+  for (size_t a = 0; a < sizeof ns / sizeof ns[0]; a++)
+    for (double g = 1.234567e-10; g < 1e10; g *= 3.7) {
+      const double ref = pow(g, ns[a] - 1.0), fast = HbsphFlowPower(g, ns[a]);
+      if (a >= 3) CHECK_ABS(fast, ref, 0.0);
+      else CHECK_REL(fast, ref, 4.5e-16);
+    }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_closed_forms),     cmocka_unit_test(test_derivative_fd), cmocka_unit_test(test_continuity_at_gd0),    cmocka_unit_test(test_cap_below_gd0),
       cmocka_unit_test(test_mu_max_benchmark), cmocka_unit_test(test_special_cases), cmocka_unit_test(test_papanastasiou_limits), cmocka_unit_test(test_papanastasiou_series_switch),
-      cmocka_unit_test(test_bercovier_engelman),
+      cmocka_unit_test(test_bercovier_engelman), cmocka_unit_test(test_flow_power),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
