@@ -136,7 +136,8 @@ PetscErrorCode HbsphNeighboursBuild(HbsphNeighbours *N, const HbsphParticles *P)
    solve) run many times, so the square root and the kernel polynomial are evaluated once per step. Each
    row is partitioned at the same time, pairs within the support first (act[i]), branch-free: every pair
    is written to both places and the counters advance by the test's outcome. That pass runs only on the
-   rows where a pair entered or left the support since the last call; on the others (nearly all, most
+   rows where a pair entered or left the support since the last call, with the F of a first pass over the
+   row; on the others (nearly all, most
    steps) F is written in place and the partition stands (callgrind, 81 rows, 30 explicit steps: the kernel
    update's instructions 708 M -> 500 M; 3D, 21 rows, 20 steps: -4%). */
 /* A row's pairs within the support back in the order of the build (neighbour cell, then index), F along:
@@ -191,19 +192,18 @@ HBSPH_INLINE void UpdateKernelLoop(const PetscInt d, HbsphNeighbours *N, const H
       flips += (t > 0.0) != (q < aprev);
     }
     if (!flips) continue;
+    /* the partition, moving each pair's F of the pass above along with it (within the support: F != 0, i.e.
+       t > 0 unless c t^3 underflows, act[i]'s meaning) */
     for (PetscInt q = start; q < end; q++) {
-      const PetscInt      j  = idx[q];
-      const unsigned char o  = cell[q];
-      const PetscReal    *xj = &x[j * d];
-      PetscReal        r2 = 0.0;
-      for (PetscInt k = 0; k < d; k++) r2 += (xi[k] - xj[k]) * (xi[k] - xj[k]);
-      const PetscReal t = PetscMax(1.0 - half_invh * PetscSqrtReal(r2), 0.0);
+      const PetscInt      j = idx[q];
+      const unsigned char o = cell[q];
+      const PetscReal     f = F[q];
       idx[w]      = j; /* w <= q: this slot has been read */
       cell[w]     = o;
-      F[w]        = c * t * t * t;
+      F[w]        = f;
       out[q - w]  = j;
       outc[q - w] = o;
-      w += t > 0.0;
+      w += f != 0.0;
     }
     act[i] = w;
     for (PetscInt k = 0; k < end - w; k++) {
