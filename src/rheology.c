@@ -18,6 +18,11 @@ PetscFunctionList HbsphRheologyList = NULL;
   X("papanastasiou", HbsphRheologyPapanastasiou) \
   X("bercovier_engelman", HbsphRheologyBercovierEngelman)
 
+/* the laws' external definitions (their inline definitions are in rheology.h), so each has one address */
+#define HBSPH_RHEOLOGY_EXTERN(name, fn) extern inline void fn(const HbsphRheologyParams *, PetscReal, PetscReal *, PetscReal *);
+HBSPH_RHEOLOGY_LIST(HBSPH_RHEOLOGY_EXTERN)
+extern inline PetscReal HbsphFlowPower(PetscReal, PetscReal);
+
 /* their names, "herschel_bulkley, bingham, ...", for messages (the list's ", " before the first skipped) */
 #define HBSPH_RHEOLOGY_NAME(name, fn) ", " name
 const char *const HbsphRheologyNames = HBSPH_RHEOLOGY_LIST(HBSPH_RHEOLOGY_NAME) + 2;

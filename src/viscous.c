@@ -130,7 +130,7 @@ static PetscErrorCode ViscousAcceleration(HbsphSim sim, const PetscReal *u, Pets
 
   PetscFunctionBeginUser;
   PetscCheck(options || !c, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Only the operator options' pair terms are recorded");
-  if (options) HBSPH_RHEOLOGY_DISPATCH(sim->rheology_name, sim->mu_fn, OptionsDispatch, sim, u, av, c, gq, half);
+  if (options) HBSPH_RHEOLOGY_DISPATCH(sim->mu_fn, OptionsDispatch, sim, u, av, c, gq, half);
   else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_TRUE, sim, u, av);
   else HBSPH_DIM_DISPATCH(sim->P->dim, ViscousLoop, PETSC_FALSE, sim, u, av);
   PetscFunctionReturn(0);

@@ -1,11 +1,13 @@
 /* Generalised-Newtonian rheology models, PHYSICS.md "Rheology". Each returns the effective viscosity
    mu_eff(gd) and its derivative d mu_eff / d gd (Newton needs it). All but Newtonian, Papanastasiou's
    yield term and Bercovier-Engelman are regularised as a bi-viscosity model (Tanner & Milthorpe): below gd0 the viscosity is
-   held at its value at gd0, so mu is continuous there and d mu / d gd = 0 below. */
+   held at its value at gd0, so mu is continuous there and d mu / d gd = 0 below. The laws are inline
+   definitions with external linkage (HBSPH_INLINE_EXTERN; the external definitions are in rheology.c):
+   inlined where called, and one address each, the registry's, so that HBSPH_RHEOLOGY_DISPATCH can tell
+   them by pointer. */
 #pragma once
 #include <petscsys.h>
 #include <hbsph/inline.h>
-#include <string.h>
 
 typedef struct {
   PetscReal k;      /* consistency (Pa s^n); the viscosity for Newtonian */
@@ -21,7 +23,7 @@ typedef void (*HbsphRheologyFn)(const HbsphRheologyParams *, PetscReal gd, Petsc
    instructions a call; with the pair shear rate it is evaluated once per pair and step): n = 1/2
    (1/sqrt(g): the benchmark's, Park & Zohdi 2019), 3/2 (sqrt(g)) and 2 (g), each within an ulp of pow()
    (the square root and the division are correctly rounded); pow() for any other n. */
-static inline PetscReal HbsphFlowPower(PetscReal g, PetscReal n)
+HBSPH_INLINE_EXTERN PetscReal HbsphFlowPower(PetscReal g, PetscReal n)
 {
   if (n == 0.5) return 1.0 / PetscSqrtReal(g);
   if (n == 1.5) return PetscSqrtReal(g);
@@ -29,7 +31,7 @@ static inline PetscReal HbsphFlowPower(PetscReal g, PetscReal n)
   return PetscPowReal(g, n - 1.0);
 }
 
-HBSPH_INLINE void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE_EXTERN void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   (void)gd;
   *mu  = p->k;
@@ -37,7 +39,7 @@ HBSPH_INLINE void HbsphRheologyNewtonian(const HbsphRheologyParams *p, PetscReal
 }
 
 /* Herschel-Bulkley: mu = k gd^(n-1) + tau0 / gd for gd >= gd0, constant below. */
-HBSPH_INLINE void HbsphRheologyHerschelBulkley(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE_EXTERN void HbsphRheologyHerschelBulkley(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal g   = gd >= p->gamma0 ? gd : p->gamma0;
   const PetscReal pw  = p->n == 1.0 ? p->k : p->k * HbsphFlowPower(g, p->n);
@@ -46,7 +48,7 @@ HBSPH_INLINE void HbsphRheologyHerschelBulkley(const HbsphRheologyParams *p, Pet
 }
 
 /* Bingham: Herschel-Bulkley with n = 1. */
-HBSPH_INLINE void HbsphRheologyBingham(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE_EXTERN void HbsphRheologyBingham(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   HbsphRheologyParams q = *p;
   q.n                   = 1.0;
@@ -54,7 +56,7 @@ HBSPH_INLINE void HbsphRheologyBingham(const HbsphRheologyParams *p, PetscReal g
 }
 
 /* Power law: Herschel-Bulkley with tau0 = 0. */
-static inline void HbsphRheologyPowerLaw(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE_EXTERN void HbsphRheologyPowerLaw(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   HbsphRheologyParams q = *p;
   q.tau0                = 0.0;
@@ -63,7 +65,7 @@ static inline void HbsphRheologyPowerLaw(const HbsphRheologyParams *p, PetscReal
 
 /* Herschel-Bulkley-Papanastasiou: mu = k gd^(n-1) + tau0 (1 - exp(-m gd)) / gd; the power-law part is
    regularised at gd0 as above, the yield part is smooth (it tends to tau0 m as gd -> 0). */
-static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE_EXTERN void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal g  = gd >= p->gamma0 ? gd : p->gamma0;
   const PetscReal pw = p->n == 1.0 ? p->k : p->k * HbsphFlowPower(g, p->n);
@@ -91,7 +93,7 @@ static inline void HbsphRheologyPapanastasiou(const HbsphRheologyParams *p, Pets
    Its stress mu gd reaches tau0 only asymptotically, so the yield test below (mu gd > tau0) puts its
    threshold near (tau0 gd0^2 / (2 k))^(1/3) for n = 1, not at gd0: its unyielded fractions are not
    comparable with the cap's. */
-static inline void HbsphRheologyBercovierEngelman(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
+HBSPH_INLINE_EXTERN void HbsphRheologyBercovierEngelman(const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   const PetscReal s2 = gd * gd + p->gamma0 * p->gamma0, s = PetscSqrtReal(s2);
   const PetscReal pw = p->n == 1.0 ? p->k : p->k * HbsphFlowPower(s, p->n), yd = p->tau0 / s;
@@ -106,20 +108,18 @@ static inline PetscBool HbsphYielded(PetscReal tau0, PetscReal mu, PetscReal gd)
   return (PetscBool)(tau0 <= 0.0 || mu * gd > tau0);
 }
 
-/* fn(args..., law) with the rheology law as a constant for the common models, chosen by the -rheology name
-   (a static inline function has an address of its own in each file, so the registry's pointer does not
-   compare equal to this file's), through the registry's pointer mu_fn for the others; a pair loop then
-   inlines the law through HbsphRheologyCall. */
-#define HBSPH_RHEOLOGY_DISPATCH(name, mu_fn, fn, ...) \
+/* fn(args..., law) with the rheology law mu_fn (the registry's pointer, sim->mu_fn) as a constant for the
+   common models, so that a pair loop inlines it through HbsphRheologyCall; through the pointer for the others. */
+#define HBSPH_RHEOLOGY_DISPATCH(mu_fn, fn, ...) \
   do { \
-    if (!strcmp((name), "herschel_bulkley")) fn(__VA_ARGS__, HbsphRheologyHerschelBulkley); \
-    else if (!strcmp((name), "bingham")) fn(__VA_ARGS__, HbsphRheologyBingham); \
-    else if (!strcmp((name), "newtonian")) fn(__VA_ARGS__, HbsphRheologyNewtonian); \
+    if ((mu_fn) == HbsphRheologyHerschelBulkley) fn(__VA_ARGS__, HbsphRheologyHerschelBulkley); \
+    else if ((mu_fn) == HbsphRheologyBingham) fn(__VA_ARGS__, HbsphRheologyBingham); \
+    else if ((mu_fn) == HbsphRheologyNewtonian) fn(__VA_ARGS__, HbsphRheologyNewtonian); \
     else fn(__VA_ARGS__, (mu_fn)); \
   } while (0)
 
-/* law(p, gd, mu, dmu), as direct calls for the models of HBSPH_RHEOLOGY_DISPATCH: with law this file's
-   function as a constant the tests fold and the model is inlined (a call through a constant pointer was not). */
+/* law(p, gd, mu, dmu), as direct calls for the models of HBSPH_RHEOLOGY_DISPATCH: with law one of them as a
+   constant the tests fold and the model is inlined (a call through a constant pointer was not). */
 HBSPH_INLINE void HbsphRheologyCall(HbsphRheologyFn law, const HbsphRheologyParams *p, PetscReal gd, PetscReal *mu, PetscReal *dmu)
 {
   if (law == HbsphRheologyHerschelBulkley) HbsphRheologyHerschelBulkley(p, gd, mu, dmu);
