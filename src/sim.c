@@ -2,6 +2,7 @@
 #include <hbsph/hbsph.h>
 #include <hbsph/viscous_terms.h>
 #include <hbsph/errors.h>
+#include <string.h>
 
 const char *const HbsphViscousSchemes[] = {"explicit", "implicit", "HbsphViscousScheme", "HBSPH_VISCOUS_", NULL};
 const char *const HbsphViscosityMeans[] = {"arithmetic", "harmonic", "HbsphViscosityMean", "HBSPH_VISC_MEAN_", NULL};
@@ -72,7 +73,7 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   PetscCall(PetscOptionsReal("-papanastasiou_m", "Papanastasiou exponent m (s); default 1/gd0", "", m, &m, NULL));
   CHECK_POSITIVE("-papanastasiou_m", m);
   sim->rheo.m = m;
-  sim->tau_yield = (!strcmp(sim->rheology_name, "newtonian") || !strcmp(sim->rheology_name, "power_law")) ? 0.0 : sim->rheo.tau0;
+  HbsphRheologyEffective(sim->mu_fn, &sim->rheo, NULL, &sim->tau_yield);
 
   /* Discretisation */
   skin = 0.3;

@@ -792,16 +792,12 @@ static PetscErrorCode SolveOnce(HbsphViscousSolver vs, PetscBool *converged)
    first stage's regularisation is, in factors of -visc_continuation_factor. */
 static PetscErrorCode ContinuationStages(HbsphViscousSolver vs, PetscInt *K)
 {
-  HbsphSim  sim = vs->sim;
-  PetscBool papa, newtonian;
-  PetscReal ratio = vs->cont_gamma0 / sim->rheo.gamma0; /* how much stronger the first stage is */
+  HbsphSim        sim  = vs->sim;
+  const PetscBool papa = (PetscBool)(sim->mu_fn == HbsphRheologyPapanastasiou), newtonian = (PetscBool)(sim->mu_fn == HbsphRheologyNewtonian);
+  PetscReal       ratio = vs->cont_gamma0 / sim->rheo.gamma0; /* how much stronger the first stage is */
 
   PetscFunctionBeginUser;
   *K = -1;
-  /* by name: the rheology functions are static inline, so their addresses differ between translation units
-     (comparing sim->mu_fn with them never matched, and Papanastasiou had no continuation) */
-  PetscCall(PetscStrcmp(sim->rheology_name, "papanastasiou", &papa));
-  PetscCall(PetscStrcmp(sim->rheology_name, "newtonian", &newtonian));
   if (papa) ratio = PetscMax(ratio, vs->cont_gamma0 * sim->rheo.m); /* its yield term's scale is 1/m */
   if (newtonian || !vs->continuation || ratio <= 1.0) PetscFunctionReturn(0);
   *K = (PetscInt)PetscCeilReal(PetscLog10Real(ratio) / PetscLog10Real(vs->cont_factor) - 1e-12);

@@ -108,6 +108,16 @@ static inline PetscBool HbsphYielded(PetscReal tau0, PetscReal mu, PetscReal gd)
   return (PetscBool)(tau0 <= 0.0 || mu * gd > tau0);
 }
 
+/* The flow index and yield stress the law stands for, from its parameters: Newtonian n = 1 and tau0 = 0,
+   Bingham n = 1, power law tau0 = 0, the others their own (the scenes' exact solutions and stress scales,
+   the yield stress of the unyielded fraction). By pointer, the registry's (each law has one address). */
+static inline void HbsphRheologyEffective(HbsphRheologyFn law, const HbsphRheologyParams *p, PetscReal *n, PetscReal *tau0)
+{
+  const PetscBool newtonian = (PetscBool)(law == HbsphRheologyNewtonian);
+  if (n) *n = newtonian || law == HbsphRheologyBingham ? 1.0 : p->n;
+  if (tau0) *tau0 = newtonian || law == HbsphRheologyPowerLaw ? 0.0 : p->tau0;
+}
+
 /* fn(args..., law) with the rheology law mu_fn (the registry's pointer, sim->mu_fn) as a constant for the
    common models, so that a pair loop inlines it through HbsphRheologyCall; through the pointer for the others. */
 #define HBSPH_RHEOLOGY_DISPATCH(mu_fn, fn, ...) \

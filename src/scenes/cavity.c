@@ -13,6 +13,7 @@
    error measure against time, instantaneous, and reference.csv, averaged like the centrelines). */
 #include <hbsph/hbsph.h>
 #include <hbsph/reference.h>
+#include <string.h>
 
 typedef struct {
   PetscReal  L, U;

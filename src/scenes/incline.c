@@ -37,11 +37,7 @@ static PetscErrorCode Exact(HbsphSim sim, const PetscReal *x, PetscReal *u)
   PetscReal      k = sim->rheo.k, n = sim->rheo.n, tau0 = sim->rheo.tau0;
 
   PetscFunctionBeginUser;
-  if (!strcmp(sim->rheology_name, "newtonian")) {
-    n    = 1.0;
-    tau0 = 0.0;
-  } else if (!strcmp(sim->rheology_name, "bingham")) n = 1.0;
-  else if (!strcmp(sim->rheology_name, "power_law")) tau0 = 0.0;
+  HbsphRheologyEffective(sim->mu_fn, &sim->rheo, &n, &tau0);
   for (PetscInt d = 0; d < sim->dim; d++) u[d] = 0.0;
   u[0] = HbsphPoiseuilleExact(PetscMin(x[1], s->h), 2.0 * s->h, Drive(sim), k, n, tau0);
   PetscFunctionReturn(0);

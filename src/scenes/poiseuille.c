@@ -21,11 +21,7 @@ static PetscErrorCode Exact(HbsphSim sim, const PetscReal *x, PetscReal *u)
   PetscReal         k = sim->rheo.k, n = sim->rheo.n, tau0 = sim->rheo.tau0;
 
   PetscFunctionBeginUser;
-  if (!strcmp(sim->rheology_name, "newtonian")) {
-    n    = 1.0;
-    tau0 = 0.0;
-  } else if (!strcmp(sim->rheology_name, "bingham")) n = 1.0;
-  else if (!strcmp(sim->rheology_name, "power_law")) tau0 = 0.0;
+  HbsphRheologyEffective(sim->mu_fn, &sim->rheo, &n, &tau0);
   for (PetscInt d = 0; d < sim->dim; d++) u[d] = 0.0;
   if (s->U == 0.0) u[0] = HbsphPoiseuilleExact(x[1], s->H, s->G, k, n, tau0);
   else u[0] = s->U * x[1] / s->H + 0.5 * s->G / k * x[1] * (s->H - x[1]); /* G = 0 unless Newtonian */
@@ -143,7 +139,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   /* 0.75% / 0.18% at 21 / 41 rows against the paper operators' 13% / 3.4%, stable at 11 rows with the
      background pressure it brings (docs/OPERATORS.md "Defaults per scene") */
   scene->operators = HBSPH_OPERATORS_ACCURATE;
-  if (s->U != 0.0 && s->G != 0.0 && strcmp(sim->rheology_name, "newtonian")) scene->exact = NULL; /* no closed form */
+  if (s->U != 0.0 && s->G != 0.0 && sim->mu_fn != HbsphRheologyNewtonian) scene->exact = NULL; /* no closed form */
   {
     PetscReal u[3], xc[3] = {0.0, 0.5 * s->H, 0.0};
     PetscCall(Exact(sim, xc, u));
@@ -152,7 +148,8 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   /* the stress scale: the wall shear stress of the pressure-driven flow (whatever the rheology, by the
      force balance), plus that of the sliding wall's simple shear; it sets the default background pressure */
   {
-    const PetscReal n = (!strcmp(sim->rheology_name, "newtonian") || !strcmp(sim->rheology_name, "bingham")) ? 1.0 : sim->rheo.n;
+    PetscReal n;
+    HbsphRheologyEffective(sim->mu_fn, &sim->rheo, &n, NULL);
     scene->stress_ref = 0.5 * s->G * s->H + (s->U != 0.0 ? sim->tau_yield + sim->rheo.k * PetscPowReal(PetscAbsReal(s->U) / s->H, n) : 0.0);
   }
   PetscFunctionReturn(0);
