@@ -27,12 +27,14 @@ BLEYER = os.path.join(REPO, "tests", "data", "bleyer2015_cavity_bi{bi}.csv")
 # the option sets of the comparison with Bleyer et al.: the paper's operators with bi-viscosity gd0 = 1e-3
 # (the inputs' until 2026-12-22), and the accurate operators with the smooth Bercovier-Engelman
 # regularisation (gd0 = 1e-2: docs/RESULTS.md, its centrelines change by 1.9e-3 U from there to 1e-3 at
-# N = 25, Bn = 10), the inputs' now, given explicitly so that the table does not follow the inputs
+# N = 25, Bn = 10), with the rate of strain and (the inputs' since 2026-12-24) the gradient norm as the
+# viscosity's argument (-shear_rate_norm), given explicitly so that the table does not follow the inputs
 # The paper's operators with the bi-viscosity model: the inputs' set before 2026-12-22, kept by the Bingham
 # series, the regularisation and the explicit runs below, whose tables were measured with it
-PAPER_SET = ["-operators", "paper", "-rheology", "bingham", "-hb_gamma0", "1e-3"]
+PAPER_SET = ["-operators", "paper", "-rheology", "bingham", "-hb_gamma0", "1e-3", "-shear_rate_norm", "strain"]
 BLEYER_SETS = [("paper + bi-viscosity", PAPER_SET),
-               ("accurate + Bercovier-Engelman (the inputs')", ["-operators", "accurate", "-rheology", "bercovier_engelman", "-hb_n", "1", "-hb_gamma0", "1e-2"])]
+               ("accurate + Bercovier-Engelman, strain norm", ["-operators", "accurate", "-rheology", "bercovier_engelman", "-hb_n", "1", "-hb_gamma0", "1e-2", "-shear_rate_norm", "strain"]),
+               ("accurate + Bercovier-Engelman, gradient norm (the inputs')", ["-operators", "accurate", "-rheology", "bercovier_engelman", "-hb_n", "1", "-hb_gamma0", "1e-2", "-shear_rate_norm", "gradient"])]
 
 # per study mode: smoke runs every path once on tiny cases
 MODES = {
@@ -293,7 +295,8 @@ def section(a, res, fig):
                   f"`inputs/cavity-bingham.opts -cavity_n {m['bingham_n']} -cavity_bn Bn -cavity_reference tests/data/bleyer2015_cavity_biBi.csv "
                   "[set]`, Bn = sqrt(2) Bi: u on the vertical centreline against the 99 interior points of Bleyer et al. (2015), "
                   "Bi = tau0 L / (mu U) (their solution of the unregularised problem by second-order cone programming). "
-                  "Sets: `" + " ".join(BLEYER_SETS[0][1]) + "` and `" + " ".join(BLEYER_SETS[1][1]) + "` (the inputs' since 2026-12-22).", "",
+                  "Sets: `" + " ".join(BLEYER_SETS[0][1]) + "`, `" + " ".join(BLEYER_SETS[1][1]) + "` (the inputs' 2026-12-22 to 24) and `"
+                  + " ".join(BLEYER_SETS[2][1]) + "` (the inputs' since 2026-12-24).", "",
                   L.md_table(["Bi", "set", "status", "steady", "RMS deviation", "largest deviation", "steps", "Picard fall-backs", "wall (s)", "unyielded fraction"],
                              [[f(b["bi"], "g"), b["set"], b["rec"]["status"], s.get("steady"), f(s.get("reference_rms"), ".4f"), f(s.get("reference_max"), ".4f"),
                                f(s.get("steps")), f(s.get("picard_fallbacks")), f(s.get("wall_seconds"), ".3g"), f(s.get("unyielded_fraction"), ".3f")]

@@ -34,8 +34,11 @@
    continue with the same ones, whatever the scene's default (-operators). */
 static PetscErrorCode OperatorsOf(HbsphSim sim, char *s, size_t len)
 {
+  /* -shear_rate_norm only when not the default, so that the checkpoints written before the option continue */
+  const char *norm = sim->shear_norm == HBSPH_SHEAR_NORM_GRADIENT ? " -shear_rate_norm gradient" : "";
+
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(s, len, "-shear_gradient %s -shear_rate %s -visc_operator %s -wall_velocity %s", HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel]));
+  PetscCall(PetscSNPrintf(s, len, "-shear_gradient %s -shear_rate %s -visc_operator %s -wall_velocity %s%s", HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel], norm));
   PetscFunctionReturn(0);
 }
 
@@ -480,7 +483,7 @@ static PetscErrorCode CheckOnRank0(HbsphSim sim, const char file[], char why[], 
       else if ((PetscInt)theirs.dim != sim->dim) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of a %dD run: this run is %" PetscInt_FMT "D (-dim)", (int)theirs.dim, sim->dim));
       else if (theirs.record != mine.record) PetscCall(PetscSNPrintf(why, len, "holds %d reals per particle: this hbsph keeps %d (a checkpoint of another hbsph)", (int)theirs.record, (int)mine.record));
       else if (strcmp(rheology, sim->rheology_name)) PetscCall(PetscSNPrintf(why, len, "is a checkpoint of a %s run: this run is %s (-rheology)", rheology, sim->rheology_name));
-      else if (strcmp(ops, myops)) PetscCall(PetscSNPrintf(why, len, "was written with the viscous operators %s: this run has %s (give the same -operators or the four options)", ops, myops));
+      else if (strcmp(ops, myops)) PetscCall(PetscSNPrintf(why, len, "was written with the viscous operators %s: this run has %s (give the same -operators or the options that differ)", ops, myops));
       else if (PetscAbsReal(pb - sim->eos.p_background) > 1e-12 * PetscMax(PetscAbsReal(pb), 1.0)) PetscCall(PetscSNPrintf(why, len, "was written with -p_background %g: this run has %g", (double)pb, (double)sim->eos.p_background));
       else if (PetscAbsReal(theirs.dx - mine.dx) > 1e-12 * mine.dx) PetscCall(PetscSNPrintf(why, len, "was written with dx = %g: this run has dx = %g (give the same resolution options, e.g. -ny)", (double)theirs.dx, (double)mine.dx));
       else if (PetscAbsReal(theirs.rho0 - mine.rho0) > 1e-12 * mine.rho0) PetscCall(PetscSNPrintf(why, len, "was written with -rho0 %g: this run has %g (the particles' masses are rho0 dx^d)", (double)theirs.rho0, (double)mine.rho0));

@@ -341,6 +341,7 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddReal(S, "p_background", sim->eos.p_background));
   PetscCall(HbsphSummaryAddString(S, "shear_gradient", HbsphShearGradients[sim->shear_gradient]));
   PetscCall(HbsphSummaryAddString(S, "shear_rate", HbsphShearRateKinds[sim->shear_rate]));
+  PetscCall(HbsphSummaryAddString(S, "shear_rate_norm", HbsphShearNorms[sim->shear_norm]));
   PetscCall(HbsphSummaryAddString(S, "visc_operator", HbsphViscOperators[sim->visc_op]));
   PetscCall(HbsphSummaryAddReal(S, "theta", sim->theta));
   PetscCall(HbsphSummaryAddInt(S, "steps", sim->step));

@@ -73,7 +73,7 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphS
         for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
       }
     }
-    P->gd[i] = HbsphShearRate(d, G);
+    P->gd[i] = HbsphShearRate(sim->shear_norm, d, G);
     sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
     if (Gout)
       for (PetscInt k = 0; k < d * d; k++) Gout[i * d * d + k] = G[k];
@@ -112,7 +112,7 @@ HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const Pet
       for (PetscInt k = 0; k < d * d; k++) Gout[i * d * d + k] = G[k];
     if (viscosity) {
       PetscReal dmu;
-      P->gd[i] = HbsphShearRate(d, G);
+      P->gd[i] = HbsphShearRate(sim->shear_norm, d, G);
       sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
     }
   }
@@ -143,7 +143,7 @@ HBSPH_INLINE void DeconvolveLoop(const PetscInt d, HbsphSim sim)
       for (PetscInt k = 0; k < d * d; k++) avg[k] += w * P->G[j * d * d + k];
     }
     for (PetscInt k = 0; k < d * d; k++) P->Gs[i * d * d + k] = 2.0 * P->G[i * d * d + k] - b[HBSPH_MAX_DIM] * avg[k];
-    P->gd[i] = HbsphShearRate(d, &P->Gs[i * d * d]);
+    P->gd[i] = HbsphShearRate(sim->shear_norm, d, &P->Gs[i * d * d]);
     sim->mu_fn(&sim->rheo, P->gd[i], &P->mu[i], &dmu);
   }
 }

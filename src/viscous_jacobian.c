@@ -435,7 +435,7 @@ HBSPH_INLINE void ExactLoop(const PetscInt d, HbsphViscousJacobian jac, const Pe
     const PetscReal w = P->rho[i] / sim->eos.rho0;
     PetscReal       dgd_dG[HBSPH_MAX_DIM * HBSPH_MAX_DIM], eself[HBSPH_MAX_DIM] = {0, 0, 0}, cself[HBSPH_MAX_DIM] = {0, 0, 0}, diag = w;
 
-    HbsphShearRateDerivative(d, &G[i * d * d], dgd_dG);
+    HbsphShearRateDerivative(sim->shear_norm, d, &G[i * d * d], dgd_dG);
     for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
       const PetscInt  j     = sim->N->idx[q];
       const PetscBool fluid = HbsphIsFluid(P, j);
@@ -622,12 +622,12 @@ HBSPH_INLINE void OperatorsViscosityChangeLoop(const PetscInt d, HbsphViscousJac
       const PetscReal      r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
       HbsphViscousPairKinematics(d, sim, i, j, rij, r2, jac->ulin, jac->Glin, jac->Glin, &tl, Gq);
       HbsphViscousPairKinematics(d, sim, i, j, rij, r2, jac->xw, jac->dG, jac->dG, &tx, dGq);
-      const PetscReal g = jac->gq[q] * HbsphShearRateChange(d, Gq, dGq);
+      const PetscReal g = jac->gq[q] * HbsphShearRateChange(sim->shear_norm, d, Gq, dGq);
       for (PetscInt a = 0; a < d; a++) t[a] += g * tl.du[a];
     }
     if (consistent) {
       const PetscReal *Gi = &jac->Glin[i * d * d], *s1 = &P->s1[i * d];
-      const PetscReal  dgd = HbsphShearRateChange(d, Gi, &jac->dG[i * d * d]);
+      const PetscReal  dgd = HbsphShearRateChange(sim->shear_norm, d, Gi, &jac->dG[i * d * d]);
       for (PetscInt a = 0; a < d; a++)
         for (PetscInt b = 0; b < d; b++) t[a] -= jac->dmu[i] * dgd * Gi[a * d + b] * s1[b];
     }

@@ -734,6 +734,11 @@ static PetscErrorCode SetSORSmootherOptions(HbsphViscousSolver vs)
   PetscFunctionBeginUser;
   PetscCall(PetscOptionsSetValue(NULL, "-scalar_mg_levels_ksp_type", "richardson"));
   PetscCall(PetscOptionsSetValue(NULL, "-scalar_mg_levels_pc_type", "sor"));
+  /* hbsph's own options, not the user's: marked as used (a query marks them), so that a run whose scalar
+     solve is built only after the command line is judged (a restart with another -visc_solver: the
+     scalar KSP is made at its first set-up) is not refused for them (HbsphSimCheckOptionsUsed) */
+  PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_ksp_type", NULL));
+  PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_pc_type", NULL));
   vs->sor_options = PETSC_TRUE;
   PetscFunctionReturn(0);
 }
@@ -1090,7 +1095,11 @@ PetscErrorCode HbsphViscousSolverSetState(HbsphViscousSolver vs, const HbsphVisc
     PetscCall(PetscStrcmp(type, PCGAMG, &gamg));
     PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_ksp_type", &user_ksp));
     PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_pc_type", &user_pc));
-    if (gamg && sim->visc_preset != HBSPH_VISC_SOLVER_JACOBI && !user_ksp && !user_pc) PetscCall(SetSORSmootherOptions(vs));
+    if (gamg && sim->visc_preset != HBSPH_VISC_SOLVER_JACOBI && !user_ksp && !user_pc) {
+      PetscCall(SetSORSmootherOptions(vs));
+      PetscCall(KSPDestroy(&vs->ksps)); /* defensive: a run has none yet here (made at its first set-up, with them) */
+      vs->pc_valid = PETSC_FALSE;
+    }
     vs->sor_smoother = PETSC_TRUE;
   }
   vs->sor_retried = state->sor_retried;

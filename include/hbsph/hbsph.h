@@ -6,6 +6,7 @@
 #include <hbsph/rheology.h>
 #include <hbsph/viscous_pair.h>
 #include <hbsph/operators.h>
+#include <hbsph/shear.h>
 #include <hbsph/particles.h>
 #include <hbsph/domain.h>
 #include <hbsph/neighbours.h>
@@ -29,6 +30,7 @@ extern const char *const HbsphIntegrators[];
 extern const char *const HbsphWallVelocities[]; /* HbsphWallVelocity, operators.h */
 extern const char *const HbsphShearGradients[];
 extern const char *const HbsphShearRateKinds[];
+extern const char *const HbsphShearNorms[]; /* HbsphShearNorm, shear.h */
 extern const char *const HbsphViscOperators[];
 typedef enum { HBSPH_OPERATORS_PAPER, HBSPH_OPERATORS_ACCURATE } HbsphOperatorSet;
 extern const char *const HbsphOperatorSets[];
@@ -110,6 +112,7 @@ struct _n_HbsphSim {
   HbsphOperatorSet    operators;     /* the preset the four operator options below default to */
   HbsphShearGradient  shear_gradient;
   HbsphShearRateKind  shear_rate;
+  HbsphShearNorm      shear_norm;    /* -shear_rate_norm: sqrt(2 D:D) or sqrt(G:G) (shear.h) */
   HbsphViscOperator   visc_op;
   PetscBool           need_R;        /* the gradient matrix R_i differs from I (corrected gradient, quadratic walls) */
   PetscInt            wall_layers;   /* rows of wall (ghost) particles a scene puts behind each wall surface */

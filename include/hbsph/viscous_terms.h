@@ -90,7 +90,7 @@ HBSPH_INLINE void HbsphViscousPairLaw(const PetscInt d, HbsphSim sim, PetscInt i
 
   HbsphViscousPairKinematics(d, sim, i, j, rij, r2, u, P->G, Gs, t, pair ? Gq : NULL);
   if (pair) {
-    t->gd = HbsphShearRate(d, Gq);
+    t->gd = HbsphShearRate(sim->shear_norm, d, Gq);
     HbsphRheologyCall(law, &sim->rheo, t->gd, &mu, &dmu);
   } else {
     t->gd = -1.0;

@@ -199,6 +199,9 @@ static PetscErrorCode TestCouetteDisordered(HbsphSim sim)
   HbsphParticles *P = sim->P;
   const PetscInt  d = P->dim;
   PetscReal       loc[3] = {0, 0, 0}, glob[3];
+  /* the pair shear rate of G = [[0, S], [0, 0.4 S]] (Couette): S sqrt(1 + 2 0.4^2) = sqrt(2 D:D), or
+     S sqrt(1 + 0.4^2) = sqrt(G:G) with -shear_rate_norm gradient */
+  const PetscReal gd_exact = 1.7 * PetscSqrtReal(sim->shear_norm == HBSPH_SHEAR_NORM_GRADIENT ? 1.16 : 1.32);
 
   PetscFunctionBeginUser;
   if (sim->wall_vel == HBSPH_WALL_VEL_ZERO || sim->shear_gradient == HBSPH_GRADIENT_SPH) PetscFunctionReturn(0);
@@ -213,14 +216,14 @@ static PetscErrorCode TestCouetteDisordered(HbsphSim sim)
       if (d == 2) HbsphViscousPair(2, sim, i, q, P->u, &t);
       else HbsphViscousPair(3, sim, i, q, P->u, &t);
       for (PetscInt a = 0; a < d; a++) mag += PetscAbsReal(t.c * t.du[a]);
-      if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) loc[2] = PetscMax(loc[2], PetscAbsReal(t.gd - 1.7 * PetscSqrtReal(1.32)));
+      if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) loc[2] = PetscMax(loc[2], PetscAbsReal(t.gd - gd_exact));
     }
     for (PetscInt a = 0; a < d; a++) loc[1] = PetscMax(loc[1], PetscAbsReal(P->av[i * d + a]) / mag);
   }
   PetscCall(MPIU_Allreduce(loc, glob, 3, MPIU_REAL, MPIU_MAX, sim->comm));
   /* round-off: the gradient of a linear field (1e-10 of |G| = 1.8, as the density gradient above); the
      acceleration relative to the sum of the pair terms' magnitudes (1e-12); the pair shear rates against
-     gd = sqrt(2 D:D) = S sqrt(1 + 2 0.4^2) = 1.953 (1e-10). Needs -wall_beta_max >= 4 (1 + d_j/d_i is up to
+     gd_exact (1.953, or 1.831 with the gradient norm; 1e-10). Needs -wall_beta_max >= 4 (1 + d_j/d_i is up to
      3.9 for the disordered first row: a capped beta is not exact). */
   CHECK(glob[0] < 1e-10, "Couette flow on disordered particles: gradient off by %g (tol 1e-10)", (double)glob[0]);
   /* only the consistent operator is exact for linear fields on disordered particles (the others keep the

@@ -53,6 +53,12 @@ hbsph_mpi_test(mpi_terms_exact_zero_walls_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test
 hbsph_mpi_test(mpi_terms_exact_consistent_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -wall_beta_max 10)
 hbsph_mpi_test(mpi_terms_exact_sph_gradient_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -shear_gradient sph -visc_operator morris -wall_velocity morris -wall_beta_max 10)
 # ... and in 3D (the scene's default set, 7 rows, a short periodic box)
+# ... with the viscosity of the gradient norm (-shear_rate_norm gradient, inputs/cavity-bingham.opts): its
+# d gd/d G (G/gd) in the exact Jacobian's products of the normalised and consistent operators and of the
+# paper's (ExactLoop), the pair shear rates of Couette flow against S sqrt(1 + 0.4^2)
+hbsph_mpi_test(mpi_terms_exact_gradient_norm_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -shear_rate_norm gradient -wall_velocity morris -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_exact_consistent_gradient_norm_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -shear_rate_norm gradient -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_paper_gradient_norm_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -shear_rate_norm gradient)
 hbsph_mpi_test(mpi_terms_exact_3d_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -dim 3 -lx 0.3 -ny 7 -wall_beta_max 10)
 # Free-surface detection (issue 12) on a dam-break column (2D and 3D) and a slump block: exactly the outer
 # layer of the lattice flagged, and every class, lambda and normal equal to an O(N^2) brute force of the

@@ -31,7 +31,7 @@ set(BENCH_DEFAULT -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -prog
 # The Bingham cavity with the paper's operators and the bi-viscosity model, the inputs' set before
 # 2026-12-22 (now accurate + Bercovier-Engelman): the tests of the Picard fall-back, its restart and the
 # unyielded fraction were measured with it and keep it.
-set(CAVB_PAPER -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -operators paper -rheology bingham -hb_gamma0 1e-3)
+set(CAVB_PAPER -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -operators paper -rheology bingham -hb_gamma0 1e-3 -shear_rate_norm strain)
 
 # Newtonian channel, explicit viscosity, 2 ranks: lattice reference 0.027 at 21 rows (measured 0.0197).
 hbsph_run_test(run_newtonian_explicit_ny21 2 CHECKS --max err_l2_rel=0.03 --max err_linf_rel=0.03
@@ -186,7 +186,15 @@ hbsph_run_test(run_stagnation_g1e8_ny11 2 CHECKS --same-profile ${HBSPH_RUN_OUT}
 # with SOR and reported 0 switches; now the first step fails and switches by itself (measured on 2 ranks:
 # 1 switch; the build before the fix: 0).
 hbsph_run_test(run_preflight_no_leak_g1e8_ny11 2 CHECKS --equal smoother_switches=1 --equal status=\"ok\"
-  ARGS ${BENCH_DEFAULT} -ny 11 -hb_gamma0 1e-8 -max_steps 3)
+  ARGS ${BENCH_DEFAULT} -ny 11 -hb_gamma0 1e-8 -max_steps 3 -checkpoint_interval 3 FIXTURES_SETUP switch_src)
+# The smoother switch carried by a checkpoint (the run above's, at step 3), continued with another
+# -visc_solver: the restart sets the SOR options for a scalar solve that the new preset makes only at its
+# first set-up, after the command line is judged. Measured: the build before the fix refused it, "-scalar_mg_levels_ksp_type richardson: not used by
+# this run" (exit 64; the Bingham cavity at N = 50 restarted with picard, docs/RESULTS.md); now it runs (the
+# continued run counts no switch of its own: the smoother came with the checkpoint).
+hbsph_run_test(restart_switch_other_solver 2 CHECKS --equal smoother_switches=0 --equal status=\"ok\" --equal steps=6
+  ARGS ${BENCH_DEFAULT} -ny 11 -hb_gamma0 1e-8 -max_steps 6 -visc_solver picard
+  -restart ${HBSPH_RUN_OUT}/run_preflight_no_leak_g1e8_ny11/checkpoint_00000003.h5 FIXTURES_REQUIRED switch_src)
 hbsph_run_test(bad_stagnation_ratio 2 CHECKS "--fail=-visc_stagnation_ratio 1: allowed \\(0, 1\\)" ARGS ${BENCH_DEFAULT} -visc_stagnation_ratio 1)
 hbsph_run_test(bad_stagnation_its 2 CHECKS "--fail=-visc_stagnation_its -1: allowed >= 0" ARGS ${BENCH_DEFAULT} -visc_stagnation_its -1)
 # ... stable at 11 rows: to t = 16 s, twice the time at which, without the background pressure, the first
@@ -335,6 +343,9 @@ hbsph_run_test(bad_restart_rho0 2 CHECKS "--fail=was written with -rho0 1: this 
 # with the scene's defaults (the accurate set and its background pressure) or another -p_background
 hbsph_run_test(bad_restart_operators 2 CHECKS "--fail=was written with the viscous operators -shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero: this run has -shear_gradient corrected"
   ARGS ${BENCH_DEFAULT} -ny 11 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
+# ... or another -shear_rate_norm: the checkpoint (the strain norm, unwritten as the default) with the gradient norm
+hbsph_run_test(bad_restart_shear_rate_norm 2 CHECKS "--fail=-wall_velocity zero: this run has -shear_gradient sph -shear_rate particle -visc_operator morris -wall_velocity zero -shear_rate_norm gradient"
+  ARGS ${BENCH} -ny 11 -shear_rate_norm gradient -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 hbsph_run_test(bad_restart_p_background 2 CHECKS "--fail=was written with -p_background 0: this run has 1" ARGS ${BENCH} -ny 11 -p_background 1 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 hbsph_run_test(bad_restart_skin 2 CHECKS "--fail=cells of the interaction reach: this run has .*give the same -skin" ARGS ${BENCH} -ny 11 -skin 3 -restart ${CKPT} FIXTURES_REQUIRED restart_src)
 # A restart with another viscous solver than the writer's (newton, the exact Jacobian) builds its own
@@ -457,12 +468,22 @@ hbsph_run_test(cavity_bingham_n12 2 CHECKS --equal steady=true --equal status=\"
 # The Bingham cavity against published profiles: u on the vertical centreline at Bi = tau0 L/(mu U) = 5
 # (-cavity_bn 5 sqrt(2)) against Bleyer et al. 2015's 99 interior points (tests/data/bleyer2015_cavity_bi5.csv),
 # 12 x 12, the inputs' accurate operators with the Bercovier-Engelman regularisation (docs/RESULTS.md "against Bleyer").
-# Measured on 1 rank: RMS 0.0582 (the paper's operators with bi-viscosity 0.0588; at N = 25 0.044 against
-# 0.075), steady at t = 0.25. Bound 0.07, the measured value plus 20% for the steady window's sampling; the
+# Measured: RMS 0.0591, steady at t = 0.30 (the inputs' gradient norm since 2026-12-24; 1 and 2 ranks alike);
+# with the strain norm 0.0582 at t = 0.25 (the paper's operators with bi-viscosity 0.0588; at N = 25 0.044
+# against 0.075). Bound 0.07, the measured value plus 20% for the steady window's sampling; the
 # profile of Bi = 2 lies 0.046 from Bi = 5's and the Newtonian one 0.113, so a yield stress off by a factor
 # of sqrt(2) or missing fails it.
 hbsph_run_test(cavity_bleyer_bi5_n12 2 CHECKS --equal steady=true --equal status=\"ok\" --max reference_rms=0.07 --equal reference_points=99
   ARGS -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 12 -cavity_bn 7.0710678 -t_final 2 -steady_window 0.05 -steady_interval 10
+  -steady_tol 0.1 -steady_average 0.05 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/bleyer2015_cavity_bi5.csv)
+# ... and at 25 x 25, where the inputs' gradient norm (-shear_rate_norm gradient) is what keeps it right and
+# robust: measured RMS 0.0361 and no Picard fall-back, steady at t = 0.40 (1 and 2 ranks alike; 41 s on 1);
+# with the rate of strain (-shear_rate_norm strain, the inputs' until 2026-12-24) 0.0440 after 41 Picard
+# fall-backs (1 rank, 240 s). Bound 0.043, the measured value plus 20% as above, just below the strain
+# norm's; no fall-back, which is what tells the norms apart.
+hbsph_run_test(cavity_bleyer_bi5_n25 2 CHECKS --equal steady=true --equal status=\"ok\" --max reference_rms=0.043 --equal reference_points=99
+  --equal picard_fallbacks=0 --equal shear_rate_norm=\"gradient\"
+  ARGS -options_file ${CMAKE_SOURCE_DIR}/inputs/cavity-bingham.opts -progress_interval 0 -cavity_n 25 -cavity_bn 7.0710678 -t_final 2 -steady_window 0.05 -steady_interval 10
   -steady_tol 0.1 -steady_average 0.05 -cavity_reference ${CMAKE_SOURCE_DIR}/tests/data/bleyer2015_cavity_bi5.csv)
 # The Picard fall-back of the Newton preset (-visc_picard_fallback, default 1000 iterations): the Bingham
 # cavity at 16 x 16, Bn = 10, gd0 = 1e-3, 700 steps. Measured without it (-visc_picard_fallback 0): Newton
