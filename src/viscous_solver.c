@@ -1095,11 +1095,8 @@ PetscErrorCode HbsphViscousSolverSetState(HbsphViscousSolver vs, const HbsphVisc
     PetscCall(PetscStrcmp(type, PCGAMG, &gamg));
     PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_ksp_type", &user_ksp));
     PetscCall(PetscOptionsHasName(NULL, NULL, "-scalar_mg_levels_pc_type", &user_pc));
-    if (gamg && sim->visc_preset != HBSPH_VISC_SOLVER_JACOBI && !user_ksp && !user_pc) {
-      PetscCall(SetSORSmootherOptions(vs));
-      PetscCall(KSPDestroy(&vs->ksps)); /* defensive: a run has none yet here (made at its first set-up, with them) */
-      vs->pc_valid = PETSC_FALSE;
-    }
+    /* the scalar KSP does not exist yet here: it is made at the first set-up, with these options */
+    if (gamg && sim->visc_preset != HBSPH_VISC_SOLVER_JACOBI && !user_ksp && !user_pc) PetscCall(SetSORSmootherOptions(vs));
     vs->sor_smoother = PETSC_TRUE;
   }
   vs->sor_retried = state->sor_retried;

@@ -10,18 +10,21 @@
 static void test_simple_shear(void **state)
 {
   (void)state;
-  /* u_x = g y: G[0][1] = g, all else 0; D_01 = D_10 = g/2, 2 D:D = g^2, gd = |g|. Also shear in the other
-     planes of 3D (u_y = g z, u_z = g x). 1e-15 relative: sqrt of a sum of four exact products. */
+  /* u_x = g y: G[0][1] = g, all else 0; D_01 = D_10 = g/2, 2 D:D = g^2, gd = |g|, and G:G = g^2 too (either
+     norm). Also shear in the other planes of 3D (u_y = g z, u_z = g x). 1e-15 relative: sqrt of a sum of
+     four exact products. */
   const double gs[] = {16.0, -2.1, 1e-3, 3.7e4};
-  for (size_t i = 0; i < sizeof gs / sizeof gs[0]; i++) {
-    const double g = gs[i];
-    double G2[4]   = {0, g, 0, 0};
-    CHECK_REL(HbsphShearRate(S, 2, G2), fabs(g), 1e-15);
-    const int pairs[3][2] = {{0, 1}, {1, 2}, {2, 0}};
-    for (int p = 0; p < 3; p++) {
-      double G3[9]                      = {0};
-      G3[pairs[p][0] * 3 + pairs[p][1]] = g;
-      CHECK_REL(HbsphShearRate(S, 3, G3), fabs(g), 1e-15);
+  for (int nm = 0; nm < 2; nm++) {
+    for (size_t i = 0; i < sizeof gs / sizeof gs[0]; i++) {
+      const double g = gs[i];
+      double       G2[4] = {0, g, 0, 0};
+      CHECK_REL(HbsphShearRate(nm ? GN : S, 2, G2), fabs(g), 1e-15);
+      const int pairs[3][2] = {{0, 1}, {1, 2}, {2, 0}};
+      for (int p = 0; p < 3; p++) {
+        double G3[9]                      = {0};
+        G3[pairs[p][0] * 3 + pairs[p][1]] = g;
+        CHECK_REL(HbsphShearRate(nm ? GN : S, 3, G3), fabs(g), 1e-15);
+      }
     }
   }
 }
@@ -122,15 +125,7 @@ static void test_gradient_norm(void **state)
 {
   (void)state;
   /* -shear_rate_norm gradient, gd = sqrt(G:G), against closed forms (1e-15 relative: the square root of a
-     sum of a few exact products). Simple shear u_x = g y: |g|, as the strain norm, in every plane of 3D. */
-  const double g = -2.1, G2[4] = {0, g, 0, 0};
-  CHECK_REL(HbsphShearRate(GN, 2, G2), fabs(g), 1e-15);
-  const int pairs[3][2] = {{0, 1}, {1, 2}, {2, 0}};
-  for (int p = 0; p < 3; p++) {
-    double G3[9]                      = {0};
-    G3[pairs[p][0] * 3 + pairs[p][1]] = g;
-    CHECK_REL(HbsphShearRate(GN, 3, G3), fabs(g), 1e-15);
-  }
+     sum of a few exact products; simple shear: test_simple_shear). */
   /* rigid rotation [[0, -w], [w, 0]]: sqrt(2)|w| where the strain norm gives 0 */
   const double w = 2.7, R2[4] = {0, -w, w, 0};
   CHECK_REL(HbsphShearRate(GN, 2, R2), sqrt(2.0) * w, 1e-15);
