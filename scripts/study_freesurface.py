@@ -178,8 +178,19 @@ def section_dambreak(a, res, fig):
                 row.append(f(pts[t][3], "+.3f") if t in pts else "-")
             rows.append(row)
         lines += [L.md_table(["T", "Z measured"] + [f"dZ, n = {n}" for n in ns], rows), ""]
-    lines += [L.md_table(["n", "status", "RMS deviation", "largest", "steps", "wall (s)", "particle-steps/s"],
-                         [[n, r["status"], f(s.get("reference_rms"), ".3f"), f(s.get("reference_max"), ".3f"), f(s.get("steps")),
+    def excess(s):
+        e, e0 = s.get("energy_excess_max"), s.get("elastic_energy_initial")
+        return f(e / e0, ".3f") if e is not None and e0 else "-"
+    lines += ["The offset T0 is the delay of the run's clock that fits their points best (summary.json "
+              "`reference_shift_T`; a release that took time in the experiment: their gate), the RMS after it "
+              "`reference_rms_shifted`. The energy excess is the largest excess of the kinetic and elastic energy gained over "
+              "the work of gravity on the flow, in units of the elastic energy of the column's initial compression E0 "
+              "(`energy_excess_max` / `elastic_energy_initial`), which a fluid that dissipates keeps at or below 0 up to the "
+              "discretisation's error.", "",
+              L.md_table(["n", "status", "RMS deviation", "largest", "offset T0", "RMS after the offset", "energy excess / E0",
+                          "steps", "wall (s)", "particle-steps/s"],
+                         [[n, r["status"], f(s.get("reference_rms"), ".3f"), f(s.get("reference_max"), ".3f"),
+                           f(s.get("reference_shift_T"), ".3f"), f(s.get("reference_rms_shifted"), ".3f"), excess(s), f(s.get("steps")),
                            f(s.get("wall_seconds"), ".3g"), f(s.get("particle_steps_per_second"), ".3g")]
                           for n, r in res["runs"] for s in [r["fs"]]]), ""]
     b = res["bingham"]["fs"] if res.get("bingham") else {}

@@ -6,9 +6,9 @@
      /counts     ranks        particles per rank, so a restart on as many ranks reads back the same layout
      /owner      cells        the cell -> rank map in cell-id order, so ownership (and summation order) is
                               unchanged (written and read in blocks by all ranks: src/cellmap.c)
-     attributes on /particles: "format" (CHECKPOINT_FORMAT), time-stepping, steady-criterion, counter and
-     decomposition state, and what must match on restart (scene, rheology, viscous operators, background
-     pressure, dim, dx, box, rho0, cells).
+     attributes on /particles: "format" (CHECKPOINT_FORMAT), time-stepping, steady-criterion, energy-balance,
+     counter and decomposition state, and what must match on restart (scene, rheology, viscous operators and
+     the continuity under shifting, background pressure, dim, dx, box, rho0, cells).
    Written as name.tmp and renamed when complete: a run killed mid-write leaves the earlier checkpoints
    intact and readable, and earlier checkpoints are never overwritten (one file per step).
 
@@ -34,18 +34,22 @@
    continue with the same ones, whatever the scene's default (-operators). */
 static PetscErrorCode OperatorsOf(HbsphSim sim, char *s, size_t len)
 {
-  /* -shear_rate_norm only when not the default, so that the checkpoints written before the option continue */
+  /* -shear_rate_norm only when not the default, so that the checkpoints written before the option continue;
+     -shift_continuity with shifting on */
   const char *norm = sim->shear_norm == HBSPH_SHEAR_NORM_GRADIENT ? " -shear_rate_norm gradient" : "";
+  char        shift[64] = "";
 
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(s, len, "-shear_gradient %s -shear_rate %s -visc_operator %s -wall_velocity %s%s", HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel], norm));
+  if (sim->terms.shifting) PetscCall(PetscSNPrintf(shift, sizeof(shift), " -shift_continuity %s", HbsphShiftContinuities[sim->shift_continuity]));
+  PetscCall(PetscSNPrintf(s, len, "-shear_gradient %s -shear_rate %s -visc_operator %s -wall_velocity %s%s%s", HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel], norm, shift));
   PetscFunctionReturn(0);
 }
 
 /* 3: the steady windows; 4: the kinetic-energy peak of -ke_stop (issue 12); 5: the viscous solver's
    preconditioner set-ups (the hierarchy's and the latest, issue 13); 6: the viscous operators and the
-   background pressure (their defaults depend on the scene since issue 14) */
-#define CHECKPOINT_FORMAT "hbsph checkpoint 6"
+   background pressure (their defaults depend on the scene since issue 14); 7: the energy balance of the
+   scenes driven by gravity, and -shift_continuity among the operators */
+#define CHECKPOINT_FORMAT "hbsph checkpoint 7"
 
 /* Read by HbsphCheckpointRead, used by HbsphCheckpointPrimeSolver once the solver exists; the arrays are
    this module's. */
@@ -109,6 +113,12 @@ static PetscInt StateTable(HbsphSim sim, RealState *t, PetscReal *counters)
   t[n++]     = (RealState){"t_window_start", &sim->t_window_start};
   t[n++]     = (RealState){"t_steady", &sim->t_steady};
   t[n++]     = (RealState){"ke_peak", &sim->ke_peak};
+  t[n++]     = (RealState){"energy_work", &sim->energy_work};
+  t[n++]     = (RealState){"energy_shift_work", &sim->energy_shift_work};
+  t[n++]     = (RealState){"energy_ke0", &sim->energy_ke0};
+  t[n++]     = (RealState){"energy_elastic0", &sim->energy_elastic0};
+  t[n++]     = (RealState){"energy_excess_max", &sim->energy_excess_max};
+  t[n++]     = (RealState){"energy_work_max", &sim->energy_work_max};
   t[n++]     = (RealState){"step", &counters[0]};
   t[n++]     = (RealState){"steady_hits", &counters[1]};
   t[n++]     = (RealState){"snapshots_written", &counters[2]};

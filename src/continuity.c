@@ -1,6 +1,7 @@
 /* delta-SPH continuity, PHYSICS.md "Equation of state and continuity":
-     D rho_i/Dt = -rho_i sum_j (u_j - u_i) . grad_i W_ij V_j + delta h c0 D_i,   (u: the particles' transport
-     velocity, the flow's plus the shifting displacement over the step: the density follows the particles)
+     D rho_i/Dt = -rho_i sum_j (u_j - u_i) . grad_i W_ij V_j + delta h c0 D_i,   (u: with particle shifting
+     the velocity -shift_continuity names, the particles' transport velocity, the flow's plus the shifting
+     displacement over the step, or the flow's alone)
      D_i = 2 sum_j psi_ij (r_ji . grad_i W_ij) / r^2 V_j,  psi_ij = (rho_j - rho_i) - (<grad rho>_i + <grad rho>_j) . r_ji / 2,
      <grad rho>_i = L_i sum_j (rho_j - rho_i) grad_i W_ij V_j,  L_i = [ sum_j grad_i W_ij (x) r_ji V_j ]^-1.
    The divergence runs over all neighbours; a wall particle shows the fluid the normal component of its

@@ -343,6 +343,8 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
   PetscCall(HbsphSummaryAddString(S, "shear_rate", HbsphShearRateKinds[sim->shear_rate]));
   PetscCall(HbsphSummaryAddString(S, "shear_rate_norm", HbsphShearNorms[sim->shear_norm]));
   PetscCall(HbsphSummaryAddString(S, "visc_operator", HbsphViscOperators[sim->visc_op]));
+  PetscCall(HbsphSummaryAddBool(S, "shifting", sim->terms.shifting));
+  if (sim->terms.shifting) PetscCall(HbsphSummaryAddString(S, "shift_continuity", HbsphShiftContinuities[sim->shift_continuity]));
   PetscCall(HbsphSummaryAddReal(S, "theta", sim->theta));
   PetscCall(HbsphSummaryAddInt(S, "steps", sim->step));
   PetscCall(HbsphSummaryAddReal(S, "t_final", sim->t));
@@ -401,6 +403,14 @@ PetscErrorCode HbsphReportWrite(HbsphSim sim)
     PetscCall(HbsphSummaryAddReal(S, "ke_peak", sim->ke_peak));
     PetscCall(HbsphSummaryAddBool(S, "at_rest", sim->at_rest));
     PetscCall(HbsphSummaryAddReal(S, "t_rest", sim->t_rest >= 0.0 ? sim->t_rest : PETSC_MAX_REAL));
+    /* the energy balance (timeloop.c EnergyBalance): excess = K + E - K0 - E0 - W <= 0 in a fluid that
+       dissipates; _rel: over the largest W */
+    PetscCall(HbsphSummaryAddReal(S, "gravity_work", sim->energy_work));
+    PetscCall(HbsphSummaryAddReal(S, "shift_gravity_work", sim->energy_shift_work));
+    PetscCall(HbsphSummaryAddReal(S, "kinetic_energy_gain", ke - sim->energy_ke0));
+    PetscCall(HbsphSummaryAddReal(S, "elastic_energy_initial", sim->energy_elastic0));
+    PetscCall(HbsphSummaryAddReal(S, "energy_excess_max", sim->energy_excess_max));
+    PetscCall(HbsphSummaryAddReal(S, "energy_excess_max_rel", sim->energy_work_max > 0.0 ? sim->energy_excess_max / sim->energy_work_max : 0.0));
   }
   if (sim->terms.free_surface) {
     PetscInt64 n[2] = {0, 0}, g[2];

@@ -14,6 +14,7 @@ const char *const HbsphShearNorms[]      = {"strain", "gradient", "HbsphShearNor
 const char *const HbsphViscOperators[]   = {"morris", "normalised", "consistent", "HbsphViscOperator", "HBSPH_VISC_OP_", NULL};
 const char *const HbsphOperatorSets[]    = {"paper", "accurate", "HbsphOperatorSet", "HBSPH_OPERATORS_", NULL};
 const char *const HbsphIntegrators[]     = {"symplectic", "euler", "HbsphIntegrator", "HBSPH_INTEGRATOR_", NULL};
+const char *const HbsphShiftContinuities[] = {"transport", "flow", "HbsphShiftContinuity", "HBSPH_SHIFT_CONTINUITY_", NULL};
 
 PetscErrorCode HbsphSimCreate(MPI_Comm comm, HbsphSim *sim)
 {
@@ -202,6 +203,14 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->shift_max = 0.1;
   PetscCall(PetscOptionsReal("-shift_max", "Particle shifting: largest displacement per step, in particle spacings", "", sim->shift_max, &sim->shift_max, NULL));
   PetscCheck(sim->shift_max > 0.0 && sim->shift_max <= 0.5, sim->comm, PETSC_ERR_USER_INPUT, "-shift_max %g is out of range: allowed (0, 0.5]", (double)sim->shift_max);
+  /* The transport velocity keeps the volumes m/rho those of the particles' arrangement; a fast free-surface
+     flow needs the flow velocity (inputs/dambreak.opts): with the transport velocity a dam break at 40
+     particles across created 200 times the elastic energy of its start and broke into spray (likely because
+     the shift's divergence, of the size of the flow's own, feeds the surface's density, which is held at rho0
+     or above: timeloop.c); a tank at rest drifts with the flow velocity (docs/RESULTS.md "The dam break's
+     energy"). */
+  sim->shift_continuity = HBSPH_SHIFT_CONTINUITY_TRANSPORT;
+  if (sim->terms.shifting) PetscCall(PetscOptionsEnum("-shift_continuity", "Particle shifting: the velocity whose divergence gives D rho/Dt, transport (u + dr/dt: the density follows the particles) or flow (u: Sun et al. 2017; inputs/dambreak.opts)", "", HbsphShiftContinuities, (PetscEnum)sim->shift_continuity, (PetscEnum *)&sim->shift_continuity, NULL));
   if (sim->scene.gravity) { /* read only for the scenes driven by gravity: given to another, it is an unused option */
     PetscReal dir[HBSPH_MAX_DIM] = {0, 0, 0}, len;
     PetscBool set;
@@ -327,7 +336,7 @@ PetscErrorCode HbsphSimView(HbsphSim sim, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPrintf(viewer, "Rheology: %s (k %g, n %g, tau0 %g, gd0 %g); viscosity %s, mean %s, wall viscosity %s, wall velocity %s, theta %g\n", sim->rheology_name, (double)sim->rheo.k, (double)sim->rheo.n, (double)sim->rheo.tau0, (double)sim->rheo.gamma0, HbsphViscousSchemes[sim->scheme], HbsphViscosityMeans[sim->visc_mean], HbsphWallViscosities[sim->wall_visc], HbsphWallVelocities[sim->wall_vel], (double)sim->theta));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Operators: %s (shear gradient %s, shear rate %s%s, viscous operator %s, wall velocity %s); background pressure %g\n", HbsphOperatorSets[sim->operators], HbsphShearGradients[sim->shear_gradient], HbsphShearRateKinds[sim->shear_rate], sim->shear_norm == HBSPH_SHEAR_NORM_GRADIENT ? " of the gradient norm" : "", HbsphViscOperators[sim->visc_op], HbsphWallVelocities[sim->wall_vel], (double)sim->eos.p_background));
   PetscCall(PetscViewerASCIIPrintf(viewer, "Terms on: continuity %s, delta-SPH %s, pressure %s, body force %s, viscosity %s, walls %s, free surface %s, shifting %s\n", T->continuity ? "yes" : "no", T->delta_sph && sim->delta > 0 ? "yes" : "no", T->pressure ? "yes" : "no", T->body_force ? "yes" : "no", T->viscosity ? "yes" : "no", T->walls ? "yes" : "no", T->free_surface ? "yes" : "no", T->shifting ? "yes" : "no"));
-  if (T->shifting) PetscCall(PetscViewerASCIIPrintf(viewer, "Particle shifting: R %g, cap %g dx\n", (double)sim->shift_R, (double)sim->shift_max));
+  if (T->shifting) PetscCall(PetscViewerASCIIPrintf(viewer, "Particle shifting: R %g, cap %g dx, density from the %s velocity\n", (double)sim->shift_R, (double)sim->shift_max, HbsphShiftContinuities[sim->shift_continuity]));
   PetscCall(HbsphDomainView(sim->D, sim->P, viewer));
   PetscFunctionReturn(0);
 }

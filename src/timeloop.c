@@ -73,16 +73,16 @@ static PetscErrorCode CheckState(HbsphSim sim, char *why, size_t len)
   PetscFunctionReturn(0);
 }
 
-/* D rho/Dt from the transport velocity of the particles: P->u, plus the shifting displacement over the
-   step (in the scratch P->av, free at this point of the step), with the halo refreshed unless the caller
-   knows it is current. */
-static PetscErrorCode ContinuityFromTransport(HbsphSim sim, PetscBool halo_current)
+/* D rho/Dt from the velocity -shift_continuity names: the flow velocity P->u, or the transport velocity of
+   the particles, P->u plus the shifting displacement over the step (in the scratch P->av, free at this
+   point of the step); with the halo refreshed unless the caller knows it is current. */
+static PetscErrorCode StepContinuity(HbsphSim sim, PetscBool halo_current)
 {
   HbsphParticles *P = sim->P;
   const PetscInt  d = P->dim;
 
   PetscFunctionBeginUser;
-  if (!sim->terms.shifting) {
+  if (!sim->terms.shifting || sim->shift_continuity == HBSPH_SHIFT_CONTINUITY_FLOW) {
     if (!halo_current) PetscCall(HbsphHaloUpdate(sim->D, P, P->u, d));
     PetscCall(HbsphComputeContinuity(sim, P->u));
     PetscFunctionReturn(0);
@@ -121,7 +121,7 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
   if (sim->terms.shifting) PetscCall(HbsphComputeShift(sim)); /* at x^n, added to the advection below */
   if (sim->terms.continuity) {
     if (sim->terms.delta_sph) PetscCall(HbsphComputeDensityGradient(sim));
-    if (sim->integrator == HBSPH_INTEGRATOR_EULER) PetscCall(ContinuityFromTransport(sim, PETSC_TRUE));
+    if (sim->integrator == HBSPH_INTEGRATOR_EULER) PetscCall(StepContinuity(sim, PETSC_TRUE));
   }
   PetscCall(HbsphComputePressureAcceleration(sim));
   for (PetscInt i = 0; i < nf * d; i++) P->u[i] += dt * P->acc[i];
@@ -146,7 +146,7 @@ static PetscErrorCode Step(HbsphSim sim, PetscBool *converged)
        Euler rule, u from rho^n, rho from u^{n+1}, which conserves the acoustic energy; from u^n (euler)
        it is the explicit Euler rule, whose acoustic modes grow by sqrt(1 + (omega dt)^2) a step unless
        viscosity or delta-SPH damps them faster (a Newtonian lid-driven cavity at Re = 100 blows up). */
-    PetscCall(ContinuityFromTransport(sim, PETSC_FALSE));
+    PetscCall(StepContinuity(sim, PETSC_FALSE));
   }
   for (PetscInt i = 0; i < nf * d; i++) P->x[i] += dt * P->u[i];
   if (sim->terms.shifting)
@@ -270,6 +270,66 @@ static PetscErrorCode StateFields(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
+/* The elastic energy of the fluid's compression in this process, sum_i m_i e(rho_i) (HbsphEOSElasticEnergy);
+   with a free surface only compressions count: it carries no tension (eos_wall.c). */
+static PetscReal LocalElasticEnergy(HbsphSim sim)
+{
+  const HbsphParticles *P = sim->P;
+  PetscReal             e = 0.0;
+
+  for (PetscInt i = 0; i < P->n_fluid; i++)
+    if (!sim->terms.free_surface || P->rho[i] > sim->eos.rho0) e += P->mass[i] * HbsphEOSElasticEnergy(&sim->eos, P->rho[i]);
+  return e;
+}
+
+/* K0 and E0, at the start of a run (a restart reads the balance from its checkpoint). */
+static PetscErrorCode EnergyBalanceStart(HbsphSim sim)
+{
+  const PetscReal e = LocalElasticEnergy(sim);
+
+  PetscFunctionBeginUser;
+  PetscCall(HbsphSimComputeIntegrals(sim, &sim->energy_ke0, NULL, NULL));
+  PetscCall(MPIU_Allreduce(&e, &sim->energy_elastic0, 1, MPIU_REAL, MPIU_SUM, sim->comm));
+  PetscFunctionReturn(0);
+}
+
+/* The energy balance of a scene driven by gravity, after every accepted step. Gravity does work on the
+   flow, W = sum over the steps of sum_i m_i g . u_i^{n+1} dt (the step's displacement less the shift), and
+   the kinetic energy K and the elastic energy of the compression E can grow by no more than W in a fluid
+   that dissipates: the excess K + E - K0 - E0 - W stays at or below 0, up to the discretisation's error
+   (the time integration; the pairing of the continuity and pressure terms, the walls, delta-SPH and the
+   surface's floors are not exactly energy-conserving either). Energy that the flow's equations create
+   shows here. The shifting displacements dr move the particles through gravity's potential with nothing to
+   balance them: their work sum m g . dr is summed apart. The excess is floored at 0 (its largest value
+   from 0 on). One reduction of four numbers per step; scenes without gravity skip it. */
+static PetscErrorCode EnergyBalance(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  PetscReal       loc[4] = {0.0, 0.0, 0.0, 0.0}, glob[4];
+
+  PetscFunctionBeginUser;
+  if (!sim->scene.gravity) PetscFunctionReturn(0);
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscReal w = 0.0, ws = 0.0;
+    for (PetscInt k = 0; k < d; k++) {
+      const PetscReal dr = sim->terms.shifting ? P->dr[i * d + k] : 0.0;
+      w += sim->body[k] * (P->x[i * d + k] - sim->xsave[i * d + k] - dr); /* dt u^{n+1}_k */
+      ws += sim->body[k] * dr;
+    }
+    loc[0] += P->mass[i] * w;
+    loc[1] += P->mass[i] * ws;
+    loc[2] += 0.5 * P->mass[i] * HbsphDot(d, &P->u[i * d], &P->u[i * d]);
+  }
+  loc[3] = LocalElasticEnergy(sim);
+  PetscCall(MPIU_Allreduce(loc, glob, 4, MPIU_REAL, MPIU_SUM, sim->comm));
+  sim->energy_work += glob[0];
+  sim->energy_shift_work += glob[1];
+  sim->energy_work_max   = PetscMax(sim->energy_work_max, sim->energy_work);
+  sim->energy_excess_max = PetscMax(sim->energy_excess_max, glob[2] + glob[3] - sim->energy_ke0 - sim->energy_elastic0 - sim->energy_work);
+  PetscFunctionReturn(0);
+}
+
 /* Undo the step just taken (found to diverge): back to the state at its start. */
 static PetscErrorCode UndoStep(HbsphSim sim)
 {
@@ -307,6 +367,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
     PetscCall(HbsphOutputSnapshot(sim));
   } else PetscCall(PetscPrintf(sim->comm, "Restarted from %s at step %" PetscInt_FMT ", t = %g\n", sim->restart_file, sim->step, (double)sim->t));
   PetscCall(HbsphReportProgress(sim, PETSC_TRUE));
+  if (sim->scene.gravity && !sim->restarted) PetscCall(EnergyBalanceStart(sim));
 
   PetscCall(PetscLogStagePush(HBSPH_STAGE_TIMELOOP));
   while (sim->t < sim->t_final * (1.0 - 1e-12) && sim->step < sim->max_steps) {
@@ -341,6 +402,7 @@ PetscErrorCode HbsphSimRun(HbsphSim sim)
       break;
     }
     for (PetscInt i = 0; i < P->n_fluid * P->dim; i++) P->du[i] = P->u[i] - P->uold[i];
+    PetscCall(EnergyBalance(sim));
     sim->dt_prev = sim->dt;
     if (sim->dt < sim->dt_floor) {
       PetscCall(PetscSNPrintf(sim->stop_reason, sizeof(sim->stop_reason), "diverged: time step %g fell below -dt_floor %g at step %" PetscInt_FMT ", t = %g", (double)sim->dt, (double)sim->dt_floor, sim->step, (double)sim->t));

@@ -1,6 +1,7 @@
 /* Tait equation of state, PHYSICS.md: p = B ((rho/rho0)^gamma - 1) + p_b, B = rho0 c0^2 / gamma. */
 #pragma once
 #include <petscsys.h>
+#include <math.h> /* expm1 */
 
 typedef struct {
   PetscReal rho0, c0, gamma, p_background;
@@ -41,6 +42,16 @@ static inline PetscReal HbsphEOSDensity(const HbsphEOS *e, PetscReal p)
   return e->rho0 * PetscPowReal(base, 1.0 / e->gamma);
 }
 
+/* Elastic energy per unit mass stored by the compression from rho0 to rho: the integral of
+   (p(rho') - p_b)/rho'^2 from rho0 to rho, (B/rho0) [(x^(gamma-1) - 1)/(gamma - 1) + 1/x - 1] with x = rho/rho0,
+   the first bracket as expm1((gamma - 1) ln x)/(gamma - 1), exact as gamma -> 1 (where it is ln x); about
+   (p - p_b)^2/(2 rho0^2 c0^2) near rho0, >= 0 on both sides. */
+static inline PetscReal HbsphEOSElasticEnergy(const HbsphEOS *e, PetscReal rho)
+{
+  const PetscReal x = rho / e->rho0, lx = PetscLogReal(x), g1 = e->gamma - 1.0;
+  const PetscReal a = g1 == 0.0 ? lx : expm1(g1 * lx) / g1; /* C99's expm1: PetscReal is double here */
+  return HbsphEOSB(e) / e->rho0 * (a + 1.0 / x - 1.0);
+}
 /* Speed of sound at density rho: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma-1). */
 static inline PetscReal HbsphEOSSoundSpeed(const HbsphEOS *e, PetscReal rho)
 {

@@ -27,6 +27,11 @@ typedef enum { HBSPH_WALL_VISC_SHEPARD, HBSPH_WALL_VISC_PAIR } HbsphWallViscosit
 extern const char *const HbsphWallViscosities[];
 typedef enum { HBSPH_INTEGRATOR_SYMPLECTIC, HBSPH_INTEGRATOR_EULER } HbsphIntegrator;
 extern const char *const HbsphIntegrators[];
+/* The velocity whose divergence gives D rho/Dt when particles shift (-shift_continuity): the particles'
+   transport velocity u + dr/dt (the density follows the particle arrangement) or the flow velocity u alone
+   (Sun et al. 2017's delta+-SPH) */
+typedef enum { HBSPH_SHIFT_CONTINUITY_TRANSPORT, HBSPH_SHIFT_CONTINUITY_FLOW } HbsphShiftContinuity;
+extern const char *const HbsphShiftContinuities[];
 extern const char *const HbsphWallVelocities[]; /* HbsphWallVelocity, operators.h */
 extern const char *const HbsphShearGradients[];
 extern const char *const HbsphShearRateKinds[];
@@ -119,6 +124,7 @@ struct _n_HbsphSim {
   PetscReal           eta2;  /* (eta h)^2 in the viscous denominator */
   PetscReal           delta; /* delta-SPH coefficient */
   PetscReal           shift_R, shift_max; /* particle shifting: weight of close pairs, cap in dx */
+  HbsphShiftContinuity shift_continuity;  /* -shift_continuity: the velocity of D rho/Dt under shifting */
   PetscReal           body[HBSPH_MAX_DIM];
   PetscReal           gravity; /* g of the gravity-driven scenes (-gravity; 0 for the others), body = g scene.gravity_dir */
   HbsphTerms          terms;
@@ -149,6 +155,10 @@ struct _n_HbsphSim {
   PetscReal          ke_stop;         /* stop at rest: kinetic energy below this fraction of its peak (-ke_stop; 0 off) */
   PetscReal          ke_peak, t_rest; /* the largest kinetic energy seen so far; when the run came to rest (-1: not yet) */
   PetscBool          at_rest;
+  /* The energy balance of the scenes driven by gravity (timeloop.c EnergyBalance; checkpointed): the work of
+     gravity on the flow and on the shifting displacements, the kinetic and elastic energy at the start, the
+     largest excess K + E - K0 - E0 - W of the energy over that work, and the largest W. */
+  PetscReal          energy_work, energy_shift_work, energy_ke0, energy_elastic0, energy_excess_max, energy_work_max;
 
   /* parallel particles */
   HbsphParticles     *P;

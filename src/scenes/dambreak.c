@@ -7,8 +7,9 @@
    x_front / a against T = t n sqrt(g/a) (PHYSICS.md's convention).
    Reports: front.csv (t,T,x_front,Z every 0.01 in T), and with -dambreak_reference (T,Z points, e.g.
    tests/data/martin_moyce_1952_n2.csv) the deviation of Z at each point the run reached (reference.csv,
-   reference_rms and reference_max in summary.json). With a yield-stress fluid the surge slows and stops:
-   -ke_stop ends the run at rest. */
+   reference_rms and reference_max in summary.json), and again with the run's clock offset by the T0 that
+   fits best (reference_shift_T, reference_rms_shifted: a delayed release in the experiment). With a
+   yield-stress fluid the surge slows and stops: -ke_stop ends the run at rest. */
 #include <hbsph/hbsph.h>
 #include <hbsph/reference.h>
 #include <hbsph/tank.h>
@@ -92,6 +93,44 @@ static PetscBool FrontAt(const Dambreak *s, PetscReal Ts, PetscReal T, PetscReal
   return PETSC_FALSE;
 }
 
+/* The RMS deviation from the reference points the run reached, with the run's clock offset by T0 (its Z at
+   T_q - T0 against Z_q); false if one of those points falls outside the run under the offset. *m: the
+   number of points the run reached (with T0 = 0). */
+static PetscBool ShiftedRMS(const Dambreak *s, PetscReal Ts, PetscReal T0, PetscInt *m, PetscReal *rms)
+{
+  PetscReal sum = 0.0, Z, Zs;
+
+  *m   = 0;
+  *rms = PETSC_MAX_REAL;
+  for (PetscInt q = 0; q < s->nref; q++) {
+    if (!FrontAt(s, Ts, s->ref_T[q], &Z)) continue; /* beyond the run */
+    if (!FrontAt(s, Ts, s->ref_T[q] - T0, &Zs)) return PETSC_FALSE;
+    sum += (Zs - s->ref_Z[q]) * (Zs - s->ref_Z[q]);
+    (*m)++;
+  }
+  if (*m) *rms = PetscSqrtReal(sum / *m);
+  return PETSC_TRUE;
+}
+
+/* The offset T0 >= 0 (steps of 1e-3 up to 1) that minimises ShiftedRMS over the points the run reached
+   (PETSC_MAX_REAL for both if it reached none). A release that takes time in the experiment (Martin & Moyce
+   lifted a gate) delays its surge by a constant T0: what remains after the offset is the difference of the
+   two surges' speeds and shapes. A run that lags the measurements is not searched (T0 < 0). */
+static void BestShift(const Dambreak *s, PetscReal Ts, PetscReal *T0best, PetscReal *rms)
+{
+  *T0best = PETSC_MAX_REAL;
+  *rms    = PETSC_MAX_REAL;
+  for (PetscInt k = 0; k <= 1000; k++) {
+    PetscInt  m;
+    PetscReal r;
+    if (!ShiftedRMS(s, Ts, 1e-3 * k, &m, &r)) break; /* larger offsets reach further back still */
+    if (m && r < *rms) {
+      *rms    = r;
+      *T0best = 1e-3 * k;
+    }
+  }
+}
+
 static PetscErrorCode View(HbsphSim sim, PetscViewer viewer)
 {
   const Dambreak *s = (const Dambreak *)sim->scene.ctx;
@@ -128,25 +167,30 @@ static PetscErrorCode Report(HbsphSim sim, HbsphSummary summary)
   PetscCall(HbsphSummaryAddBool(summary, "front_reached_end", (PetscBool)(xf >= s->L - 0.5 * sim->dx)));
   if (s->nref) {
     PetscInt  m = 0;
-    PetscReal sum = 0.0, mx = 0.0;
+    PetscReal mx = 0.0, rms, T0, rms_shifted;
     FILE     *fp = NULL;
+    (void)ShiftedRMS(s, Ts, 0.0, &m, &rms);
+    BestShift(s, Ts, &T0, &rms_shifted);
     if (sim->rank == 0) {
       PetscCall(HbsphReportOpen(sim, "reference.csv", &fp));
-      fprintf(fp, "T,Z_reference,Z,deviation\n");
+      fprintf(fp, "T,Z_reference,Z,deviation,Z_shifted,deviation_shifted\n");
     }
     for (PetscInt q = 0; q < s->nref; q++) {
-      PetscReal Z;
+      PetscReal Z, Zs;
       if (!FrontAt(s, Ts, s->ref_T[q], &Z)) continue; /* beyond the run */
-      sum += (Z - s->ref_Z[q]) * (Z - s->ref_Z[q]);
       mx = PetscMax(mx, PetscAbsReal(Z - s->ref_Z[q]));
-      m++;
-      if (fp) fprintf(fp, "%.6g,%.6g,%.6g,%.4e\n", (double)s->ref_T[q], (double)s->ref_Z[q], (double)Z, (double)(Z - s->ref_Z[q]));
+      Zs = Z;
+      (void)FrontAt(s, Ts, s->ref_T[q] - T0, &Zs); /* reached: BestShift keeps every point the run reached */
+      if (fp) fprintf(fp, "%.6g,%.6g,%.6g,%.4e,%.6g,%.4e\n", (double)s->ref_T[q], (double)s->ref_Z[q], (double)Z, (double)(Z - s->ref_Z[q]), (double)Zs, (double)(Zs - s->ref_Z[q]));
     }
     if (sim->rank == 0) PetscCall(HbsphReportClose(sim, "reference.csv", fp));
     PetscCall(HbsphSummaryAddString(summary, "reference", s->reference));
     PetscCall(HbsphSummaryAddInt(summary, "reference_points", m));
-    PetscCall(HbsphSummaryAddReal(summary, "reference_rms", m ? PetscSqrtReal(sum / m) : PETSC_MAX_REAL));
+    PetscCall(HbsphSummaryAddReal(summary, "reference_rms", rms));
     PetscCall(HbsphSummaryAddReal(summary, "reference_max", m ? mx : PETSC_MAX_REAL));
+    /* the comparison with the run's clock offset by the T0 that fits best (BestShift) */
+    PetscCall(HbsphSummaryAddReal(summary, "reference_shift_T", T0));
+    PetscCall(HbsphSummaryAddReal(summary, "reference_rms_shifted", rms_shifted));
   }
   PetscFunctionReturn(0);
 }

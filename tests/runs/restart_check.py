@@ -2,7 +2,8 @@
 """A restarted run against the uninterrupted one.
 
   restart_check.py --hbsph BIN --mpiexec MPIEXEC --out DIR --steps N --at K [--ranks R]
-                   [--restart-ranks R2] [--tol TOL] [--also-checkpointing] -- [hbsph options]
+                   [--restart-ranks R2] [--tol TOL] [--also-checkpointing] [--keys K1,K2,...]
+                   -- [hbsph options]
 
 Runs (each into its own directory under DIR):
   straight   N steps on R ranks, no checkpoint at all: the uninterrupted run;
@@ -13,6 +14,7 @@ On as many ranks (R2 = R, tol 0) the continued run must be bitwise the uninterru
 byte for byte, and the same steps, Newton and Krylov iteration counts, rebuilds and repartitions; a run
 that writes checkpoints must equal one that does not (writing changes nothing). On another number of
 ranks the summation order differs, so the profile is compared within TOL of each column's maximum.
+--keys: more summary.json keys that must be equal (the state a checkpoint carries, e.g. the energy balance).
 """
 import argparse, csv, json, os, shutil, subprocess, sys
 
@@ -35,6 +37,7 @@ def main():
     ap.add_argument("--restart-ranks", type=int)
     ap.add_argument("--tol", type=float, default=0.0)
     ap.add_argument("--also-checkpointing", action="store_true")
+    ap.add_argument("--keys", default="", help="comma-separated summary.json keys that must be equal too")
     ap.add_argument("args", nargs=argparse.REMAINDER)
     a = ap.parse_args()
     args = a.args[1:] if a.args[:1] == ["--"] else a.args
@@ -68,6 +71,7 @@ def main():
         s = json.load(open(os.path.join(d, "summary.json")))
         # on another number of ranks GAMG's aggregates differ, so only the Newton iterations must agree
         keys = ["steps", "snes_iterations"] + (["ksp_iterations", "rebuilds", "repartitions"] if rr == a.ranks or name != "continued" else [])
+        keys += [k for k in a.keys.split(",") if k]
         for k in keys:
             if s.get(k) != ref.get(k):
                 failures.append(f"{name}: summary.json {k} = {s.get(k)} against {ref.get(k)} uninterrupted")

@@ -309,6 +309,12 @@ add_test(NAME restart_cavity_fallback_step600 COMMAND ${HBSPH_RESTART} --out ${H
   -- ${CAVB_PAPER} -progress_interval 0 -cavity_n 16)
 set_tests_properties(restart_cavity_fallback_step600 PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
 hbsph_restart_test(restart_3d_step9 CHECK --steps 20 --at 9 ARGS -ny 11 -dim 3 -lx 0.3)
+# ... and a scene driven by gravity, whose energy balance (timeloop.c EnergyBalance) the checkpoint carries:
+# the dam break at 10 across, checkpoint at step 137 of 300, the balance's summary keys equal.
+add_test(NAME restart_dambreak_energy_step137 COMMAND ${HBSPH_RESTART} --out ${HBSPH_RUN_OUT}/restart_dambreak_energy_step137 --steps 300 --at 137
+  --keys gravity_work,shift_gravity_work,kinetic_energy_gain,elastic_energy_initial,energy_excess_max,energy_excess_max_rel
+  -- -options_file ${CMAKE_SOURCE_DIR}/inputs/dambreak.opts -dambreak_n 10)
+set_tests_properties(restart_dambreak_energy_step137 PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
 # ... a chain: restarted from a checkpoint that a restarted run wrote (the solver's state travels on).
 add_test(NAME restart_chain COMMAND ${CMAKE_COMMAND} -E env bash -c "set -e; B='${MPIEXEC_EXECUTABLE} ${HBSPH_MPIFLAGS} -n 2 $<TARGET_FILE:hbsph> -options_file ${CMAKE_SOURCE_DIR}/inputs/poiseuille.opts -ny 21 -progress_interval 0'; D=${HBSPH_RUN_OUT}/restart_chain; rm -rf $D; $B -max_steps 90 -output_dir $D/straight >/dev/null; $B -max_steps 30 -checkpoint_interval 30 -output_dir $D/chain >/dev/null; $B -max_steps 60 -checkpoint_interval 30 -restart $D/chain/checkpoint_00000030.h5 -output_dir $D/chain >/dev/null; $B -max_steps 90 -restart $D/chain/checkpoint_00000060.h5 -output_dir $D/chain >/dev/null; cmp $D/straight/profile.csv $D/chain/profile.csv && echo 'passed: 0-30, 30-60, 60-90 equals 0-90 byte for byte'")
 set_tests_properties(restart_chain PROPERTIES LABELS run TIMEOUT 900 PROCESSORS 2 ENVIRONMENT "${HBSPH_RUN_ENV}")
@@ -589,12 +595,30 @@ hbsph_run_test(run_incline_n10 2 CHECKS --max err_l2_rel=0.012 --equal status=\"
 hbsph_run_test(run_incline_paper_n10 2 CHECKS --max err_l2_rel=0.125 --equal status=\"ok\"
   ARGS -options_file ${FS}/incline.opts -operators paper -t_final 1 -steady_tol 0 -progress_interval 0)
 # Dam break, 10 particles across a, to T = 2 (t = 0.143 s) against Martin & Moyce's first 7 points: the
-# SPH surge leads the measured one (as inviscid computations do: the experiment's gate took time to open),
-# measured deviation -0.033 .. +0.219 in Z (largest at T = 1.83): bound |dZ| <= 0.25.
-hbsph_run_test(run_dambreak_n10 2 CHECKS --max reference_max=0.25 --min reference_points=7 --equal front_reached_end=false --equal status=\"ok\"
-  ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -dambreak_reference ${MM} -t_final 0.143 -progress_interval 0)
-# The same on 1 and 2 ranks for 270 steps (T = 0.7): the front history equal to round-off (measured: equal;
-# positions 8e-15, velocities 3e-13 of 0.78 m/s).
+# SPH surge leads the measured one by a delay of the experiment's start (its gate took time to open):
+# with the run's clock offset by the best T0 (0.211 here; 0.24-0.28 over all 15 points at 10-40 across,
+# docs/RESULTS.md) the RMS deviation is 0.0375 in Z (2 ranks), bound 0.06; unshifted, the largest deviation
+# is 0.339 (at T = 1.83), bound 0.40. (The bound was 0.25 on the deviation of 0.219 that the density from
+# the shifted particles' transport velocity gave, a scheme that creates energy at 20 particles across and
+# more: run_dambreak_energy_*.)
+hbsph_run_test(run_dambreak_n10 2 CHECKS --max reference_max=0.40 --max reference_rms_shifted=0.06 --min reference_points=7 --equal front_reached_end=false
+  --equal status=\"ok\" ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -dambreak_reference ${MM} -t_final 0.143 -progress_interval 0)
+# The energy balance of the dam break, 20 particles across a, to T = 3.5 (t = 0.25 s): the kinetic and elastic
+# energy gained exceed the work of gravity on the flow by at most the discretisation's error in a fluid that
+# dissipates (timeloop.c EnergyBalance). Measured with the inputs' -shift_continuity flow: largest excess
+# 0.081, 0.033 and 0.009 times E0 (the elastic energy of the column's start, 0.0322 J/m) at 10, 20 and 40
+# particles across on 1 rank (0.033 at 20 and 0.020 at 40 on 2 ranks: the surge is sensitive to round-off,
+# below): bound 0.1 E0. With the density from the shifted particles' transport velocity (the
+# inputs' choice until 2026-12-24) the excess was 12.5 E0 at 20 across and 200 E0 at 40, where the surge broke
+# into spray; the second case holds the check to catching it (bound: at least 5 E0).
+hbsph_run_test(run_dambreak_energy_n20 2 CHECKS --ratio energy_excess_max/elastic_energy_initial=0:0.1 --equal shift_continuity=\"flow\"
+  --equal status=\"ok\" ARGS -options_file ${FS}/dambreak.opts -dambreak_n 20 -progress_interval 0)
+hbsph_run_test(run_dambreak_energy_transport_n20 2 CHECKS --ratio energy_excess_max/elastic_energy_initial=5:1e9 --equal shift_continuity=\"transport\"
+  --equal status=\"ok\" ARGS -options_file ${FS}/dambreak.opts -dambreak_n 20 -shift_continuity transport -progress_interval 0)
+# The same on 1 and 2 ranks for 270 steps (T = 0.7): the front history equal to round-off (measured: equal).
+# The surge is sensitive to round-off: with the inputs' -shift_continuity flow the positions of 1 and 2 ranks
+# part from step 110 on (1e-13 m) and differ by 1.1e-5 m (1e-3 dx) at step 270, by up to 4 cm at T = 3.5;
+# with the transport velocity from step 400 on, 2 cm at T = 3.5. The front is the foremost particle's.
 hbsph_run_test(run_dambreak_ranks1 1 ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -t_final 0.05 -progress_interval 0 FIXTURES_SETUP db_ranks1)
 hbsph_run_test(run_dambreak_ranks2 2 CHECKS --same-csv front.csv ${HBSPH_RUN_OUT}/run_dambreak_ranks1 1e-9
   --same-key ${HBSPH_RUN_OUT}/run_dambreak_ranks1 n_free_surface --same-key ${HBSPH_RUN_OUT}/run_dambreak_ranks1 steps
@@ -620,6 +644,12 @@ hbsph_run_test(bad_gravity 2 CHECKS "--fail=-gravity 0: allowed > 0 \\(scene dam
 hbsph_run_test(bad_gravity_unused 2 CHECKS "--fail=-gravity 9.81: not used by this run" ARGS ${BENCH} -gravity 9.81)
 hbsph_run_test(bad_ke_stop_high 2 CHECKS "--fail=-ke_stop 1.5: allowed \\(0, 1\\)" ARGS -options_file ${FS}/slump.opts -ke_stop 1.5)
 hbsph_run_test(bad_ke_stop_zero 2 CHECKS "--fail=-ke_stop 0: allowed \\(0, 1\\)" ARGS -options_file ${FS}/slump.opts -ke_stop 0)
+# A restart with the other continuity under shifting is refused (the checkpoint's operators carry it).
+hbsph_run_test(restart_dambreak_source 2 ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -max_steps 5 -checkpoint_interval 5 -progress_interval 0 FIXTURES_SETUP restart_db)
+hbsph_run_test(bad_restart_shift_continuity 2 CHECKS "--fail=-wall_velocity zero -shift_continuity flow: this run has .* -shift_continuity transport"
+  ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -shift_continuity transport -restart ${HBSPH_RUN_OUT}/restart_dambreak_source/checkpoint_00000005.h5 FIXTURES_REQUIRED restart_db)
+hbsph_run_test(bad_shift_continuity 2 CHECKS "--fail=-shift_continuity sideways: allowed transport flow" ARGS -options_file ${FS}/dambreak.opts -shift_continuity sideways)
+hbsph_run_test(bad_shift_continuity_unused 2 CHECKS "--fail=-shift_continuity flow: not used by this run" ARGS -options_file ${FS}/incline.opts -shift_continuity flow)
 hbsph_run_test(bad_dambreak_a 2 CHECKS "--fail=-dambreak_a -0.1: allowed > 0" ARGS -options_file ${FS}/dambreak.opts -dambreak_a -0.1)
 hbsph_run_test(bad_slump_height 2 CHECKS "--fail=-slump_height -1: allowed > 0" ARGS -options_file ${FS}/slump.opts -slump_height -1)
 hbsph_run_test(bad_incline_depth 2 CHECKS "--fail=-incline_depth -0.25: allowed > 0" ARGS -options_file ${FS}/incline.opts -incline_depth -0.25)

@@ -110,10 +110,44 @@ static void test_below_tension(void **state)
   }
 }
 
+static void test_elastic_energy(void **state)
+{
+  (void)state;
+  /* HbsphEOSElasticEnergy, the integral of (p - p_b)/rho^2 from rho0, against: its value at rho0 (exactly 0:
+     x = 1 makes both brackets 0 in IEEE arithmetic), its derivative (p - p_b)/rho^2 by a central difference
+     with step d = 1e-5 rho0 away from rho0 (truncation d^2 e3/6 over e', e3 the third derivative, ~ 1e-10
+     gamma^2 / |x - 1| <= 3e-7 at |x - 1| >= 0.02; round-off eps/d ~ 1e-11 over e' >= 0.02 c0^2/rho0:
+     tolerance 1e-6 relative), and the acoustic limit (p - p_b)^2/(2 rho0^2 c0^2) at x = 1 + 1e-4, from which
+     it differs by about (gamma - 1 - 2/3) (x - 1) for gamma = 7 (the cubic terms of both expansions): 1e-3
+     relative. gamma = 1 takes the logarithm's branch, which gamma = 1 + 1e-12 must meet. */
+  const HbsphEOS extra[] = {{1000.0, 40.0, 1.0, 0.0}};
+  for (size_t i = 0; i < NEOS + 1; i++) {
+    const HbsphEOS *e = i < NEOS ? &eos_list[i] : &extra[0];
+    assert_true(HbsphEOSElasticEnergy(e, e->rho0) == 0.0);
+    const double ratios[] = {0.8, 0.98, 1.02, 1.1, 1.5};
+    for (size_t j = 0; j < sizeof ratios / sizeof ratios[0]; j++) {
+      const double rho = ratios[j] * e->rho0, d = 1e-5 * e->rho0;
+      const double de  = (HbsphEOSElasticEnergy(e, rho + d) - HbsphEOSElasticEnergy(e, rho - d)) / (2.0 * d);
+      CHECK_REL(de, (HbsphEOSPressure(e, rho) - e->p_background) / (rho * rho), 1e-6);
+      assert_true(HbsphEOSElasticEnergy(e, rho) > 0.0); /* convex about rho0: positive on both sides */
+    }
+    if (e->gamma == 1.0) {
+      /* gamma just above 1: the expm1 form tends to the logarithm's (the quotient (x^(gamma-1) - 1)/(gamma - 1)
+         would lose every digit to cancellation); the difference is O(gamma - 1) = 1e-12 relative: 1e-9 */
+      const HbsphEOS near = {e->rho0, e->c0, 1.0 + 1e-12, e->p_background};
+      for (size_t j = 0; j < sizeof ratios / sizeof ratios[0]; j++) CHECK_REL(HbsphEOSElasticEnergy(&near, ratios[j] * e->rho0), HbsphEOSElasticEnergy(e, ratios[j] * e->rho0), 1e-9);
+    }
+    if (e->gamma == 7.0) {
+      const double rho = (1.0 + 1e-4) * e->rho0, dp = HbsphEOSPressure(e, rho) - e->p_background;
+      CHECK_REL(HbsphEOSElasticEnergy(e, rho), dp * dp / (2.0 * e->rho0 * e->rho0 * e->c0 * e->c0), 1e-3);
+    }
+  }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_pressure_at_rest_density), cmocka_unit_test(test_pressure_closed_form), cmocka_unit_test(test_density_round_trip), cmocka_unit_test(test_sound_speed), cmocka_unit_test(test_below_tension),
+      cmocka_unit_test(test_pressure_at_rest_density), cmocka_unit_test(test_pressure_closed_form), cmocka_unit_test(test_density_round_trip), cmocka_unit_test(test_sound_speed), cmocka_unit_test(test_below_tension), cmocka_unit_test(test_elastic_energy),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
