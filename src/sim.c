@@ -203,12 +203,8 @@ PetscErrorCode HbsphSimSetFromOptions(HbsphSim sim)
   sim->shift_max = 0.1;
   PetscCall(PetscOptionsReal("-shift_max", "Particle shifting: largest displacement per step, in particle spacings", "", sim->shift_max, &sim->shift_max, NULL));
   PetscCheck(sim->shift_max > 0.0 && sim->shift_max <= 0.5, sim->comm, PETSC_ERR_USER_INPUT, "-shift_max %g is out of range: allowed (0, 0.5]", (double)sim->shift_max);
-  /* The transport velocity keeps the volumes m/rho those of the particles' arrangement; a fast free-surface
-     flow needs the flow velocity (inputs/dambreak.opts): with the transport velocity a dam break at 40
-     particles across created 200 times the elastic energy of its start and broke into spray (likely because
-     the shift's divergence, of the size of the flow's own, feeds the surface's density, which is held at rho0
-     or above: timeloop.c); a tank at rest drifts with the flow velocity (docs/RESULTS.md "The dam break's
-     energy"). */
+  /* transport keeps the volumes m/rho those of the particles' arrangement; the dam break needs flow (its
+     inputs), the tank at rest drifts with it (docs/RESULTS.md "The dam break's energy") */
   sim->shift_continuity = HBSPH_SHIFT_CONTINUITY_TRANSPORT;
   if (sim->terms.shifting) PetscCall(PetscOptionsEnum("-shift_continuity", "Particle shifting: the velocity whose divergence gives D rho/Dt, transport (u + dr/dt: the density follows the particles) or flow (u: Sun et al. 2017; inputs/dambreak.opts)", "", HbsphShiftContinuities, (PetscEnum)sim->shift_continuity, (PetscEnum *)&sim->shift_continuity, NULL));
   if (sim->scene.gravity) { /* read only for the scenes driven by gravity: given to another, it is an unused option */

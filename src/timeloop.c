@@ -294,7 +294,7 @@ static PetscErrorCode EnergyBalanceStart(HbsphSim sim)
 }
 
 /* The energy balance of a scene driven by gravity, after every accepted step. Gravity does work on the
-   flow, W = sum over the steps of sum_i m_i g . u_i^{n+1} dt (the step's displacement less the shift), and
+   flow, W = sum over the steps of dt sum_i m_i g . u_i^{n+1} (the step's advection, x += dt u), and
    the kinetic energy K and the elastic energy of the compression E can grow by no more than W in a fluid
    that dissipates: the excess K + E - K0 - E0 - W stays at or below 0, up to the discretisation's error
    (the time integration; the pairing of the continuity and pressure terms, the walls, delta-SPH and the
@@ -311,15 +311,10 @@ static PetscErrorCode EnergyBalance(HbsphSim sim)
   PetscFunctionBeginUser;
   if (!sim->scene.gravity) PetscFunctionReturn(0);
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscReal w = 0.0, ws = 0.0;
-    for (PetscInt k = 0; k < d; k++) {
-      const PetscReal dr = sim->terms.shifting ? P->dr[i * d + k] : 0.0;
-      w += sim->body[k] * (P->x[i * d + k] - sim->xsave[i * d + k] - dr); /* dt u^{n+1}_k */
-      ws += sim->body[k] * dr;
-    }
-    loc[0] += P->mass[i] * w;
-    loc[1] += P->mass[i] * ws;
-    loc[2] += 0.5 * P->mass[i] * HbsphDot(d, &P->u[i * d], &P->u[i * d]);
+    const PetscReal *u = &P->u[i * d];
+    loc[0] += P->mass[i] * sim->dt * HbsphDot(d, sim->body, u);
+    if (sim->terms.shifting) loc[1] += P->mass[i] * HbsphDot(d, sim->body, &P->dr[i * d]);
+    loc[2] += 0.5 * P->mass[i] * HbsphDot(d, u, u);
   }
   loc[3] = LocalElasticEnergy(sim);
   PetscCall(MPIU_Allreduce(loc, glob, 4, MPIU_REAL, MPIU_SUM, sim->comm));

@@ -1,7 +1,6 @@
 /* Tait equation of state, PHYSICS.md: p = B ((rho/rho0)^gamma - 1) + p_b, B = rho0 c0^2 / gamma. */
 #pragma once
 #include <petscsys.h>
-#include <math.h> /* expm1 */
 
 typedef struct {
   PetscReal rho0, c0, gamma, p_background;
@@ -49,7 +48,7 @@ static inline PetscReal HbsphEOSDensity(const HbsphEOS *e, PetscReal p)
 static inline PetscReal HbsphEOSElasticEnergy(const HbsphEOS *e, PetscReal rho)
 {
   const PetscReal x = rho / e->rho0, lx = PetscLogReal(x), g1 = e->gamma - 1.0;
-  const PetscReal a = g1 == 0.0 ? lx : expm1(g1 * lx) / g1; /* C99's expm1: PetscReal is double here */
+  const PetscReal a = g1 == 0.0 ? lx : expm1(g1 * lx) / g1; /* C99 expm1 (petscmath.h includes math.h): PetscReal is double here */
   return HbsphEOSB(e) / e->rho0 * (a + 1.0 / x - 1.0);
 }
 /* Speed of sound at density rho: c^2 = dp/drho = c0^2 (rho/rho0)^(gamma-1). */
