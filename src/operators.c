@@ -4,7 +4,12 @@
             corrected; I for sph) and, for -wall_velocity quadratic, minus sum_walls V_j v_ij (x) grad_i W_ij;
      n_i  = rho_i sum_j K_ij r^2 / (2d) of -visc_operator normalised (refreshed on the ghosts: pair weight 2/(n_i + n_j));
      A_i  and s1_i = sum_j K_ij (A_i : e e) r_ji of -visc_operator consistent;
-     b_i, 1/s_i of the interpolation of -shear_gradient deconvolved. */
+     b_i, 1/s_i of the interpolation of -shear_gradient deconvolved.
+   Free-slip walls (HBSPH_KIND_SLIP_WALL) are left out of every sum here: their pair terms in the viscous
+   term and the velocity gradient have no tangential part (HbsphSlipWallDifference), so for the tangential
+   velocity the operators see them as a free surface does its missing neighbours (zero tangential traction;
+   the incline's closed form checks that treatment); their normal part enters the sums S_i and a_v,i
+   without a counterpart here. */
 #include <hbsph/hbsph.h>
 
 HBSPH_INLINE void OperatorGeometryLoop(const PetscInt d, HbsphSim sim)
@@ -33,6 +38,7 @@ HBSPH_INLINE void OperatorGeometryLoop(const PetscInt d, HbsphSim sim)
       const PetscReal F = Fq[q];
       const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID); /* HbsphIsFluid */
       PetscReal       rij[HBSPH_MAX_DIM], rji[HBSPH_MAX_DIM], e[HBSPH_MAX_DIM];
+      if (kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) continue; /* absent, as at a free surface (its pair terms are 0) */
       const PetscReal r2 = HbsphPairSeparation(d, xi, &x[j * d], rij);
       for (PetscInt a = 0; a < d; a++) rji[a] = -rij[a];
       if (need_R) {
@@ -85,7 +91,7 @@ HBSPH_INLINE void OperatorGeometryLoop(const PetscInt d, HbsphSim sim)
       for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
         const PetscInt j = sim->N->idx[q];
         const PetscReal F = sim->N->F[q];
-        if (F == 0.0) continue;
+        if (F == 0.0 || P->kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) continue;
         PetscReal       rij[HBSPH_MAX_DIM];
         const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
         const PetscReal c  = HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2) * HbsphConsistentWeight(d, A, rij, r2);

@@ -4,6 +4,7 @@
    Layout of snap_%06d.h5 (N = all owned particles of all ranks, fluid and wall, in rank order):
      /position   N x dim       /velocity   N x dim      /velocity3  N x 3 (2D only: velocity padded with 0)
      /density, /pressure, /shear_rate, /viscosity, /yielded, /kind, /gid   N
+     /kind: 0 fluid, 1 no-slip wall, 2 free-slip wall (HbsphKind)
      /free_surface  N (scenes with a free surface: 0 interior, 1 within the kernel support of the surface, 2 on it)
      attributes on "/": time (real), step (int), dim (int)
    Every file is written as name.tmp and renamed once complete, so a run killed mid-write never leaves a

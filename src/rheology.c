@@ -46,9 +46,10 @@ PetscErrorCode HbsphRheologyFinalizePackage(void)
 /* The velocity gradient, shear rate and viscosity of the owned fluid particles (d and the wall velocity
    fixed by the dispatch), over each row's pairs within the support, without per-pair branches: the
    velocity difference is -w_j (u_i - u_j) with w_j = 1 for a fluid neighbour and beta for a wall (1 at
-   rest or moving, HbsphWallBeta with -wall_velocity morris), which is bitwise u_j - u_i and
+   rest or moving, HbsphWallBeta with -wall_velocity morris; with slip, sim->slip_walls, one branch per pair:
+   0 for a free-slip wall, plus its normal difference), which is bitwise u_j - u_i and
    -beta (u_i - U_j). */
-HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphSim sim, const PetscReal *u_, PetscReal *Gout)
+HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, const PetscBool slip, HbsphSim sim, const PetscReal *u_, PetscReal *Gout)
 {
   HbsphParticles *P = sim->P;
   const PetscReal *restrict x = P->x, *restrict u = u_, *restrict vol = P->vol, *restrict kind = P->kind, *restrict F = sim->N->F;
@@ -67,10 +68,16 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, HbsphS
       for (PetscInt k = 0; k < d; k++) rij[k] = xi[k] - x[j * d + k]; /* F(r) is cached per pair */
       const PetscReal Fq = F[q], Vj = vol[j];
       const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID);
-      const PetscReal wj    = (fluid || !morris) ? 1.0 : HbsphWallBeta(sim, i, j);
+      const PetscReal wj    = fluid ? 1.0 : (morris ? HbsphWallBeta(sim, i, j) : (slip ? HbsphWallNoSlip(kind[j]) : 1.0));
       for (PetscInt a = 0; a < d; a++) {
         const PetscReal dua = -wj * (ui[a] - u[j * d + a]) * Vj * Fq;
         for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
+      }
+      if (slip && kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) { /* w_j = 0: the normal part alone */
+        PetscReal du[HBSPH_MAX_DIM];
+        HbsphSlipWallDifference(d, &P->wnormal[j * d], ui, &u[j * d], du);
+        for (PetscInt a = 0; a < d; a++)
+          for (PetscInt b = 0; b < d; b++) G[a * d + b] += du[a] * Vj * Fq * rij[b];
       }
     }
     P->gd[i] = HbsphShearRate(sim->shear_norm, d, G);
@@ -103,6 +110,7 @@ HBSPH_INLINE void OptionsShearRateLoop(const PetscInt d, HbsphSim sim, const Pet
       (void)HbsphPairSeparation(d, xi, &x[j * d], rij); /* F(r) is cached per pair */
       if (kind[j] == (PetscReal)HBSPH_KIND_FLUID) /* HbsphIsFluid */
         for (PetscInt a = 0; a < d; a++) du[a] = u[j * d + a] - ui[a];
+      else if (kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) HbsphSlipWallDifference(d, &P->wnormal[j * d], ui, &u[j * d], du);
       else HbsphWallDifference(d, HbsphWallFactor(sim, i, j), ui, &u[j * d], NULL, NULL, du); /* quadratic: G_i v is in R_i */
       HbsphGradientAdd(d, vol[j], Fq[q], rij, du, S);
     }
@@ -183,8 +191,11 @@ PetscErrorCode HbsphComputeShearRate(HbsphSim sim, const PetscReal *u, PetscReal
   } else if (!HbsphOperatorsArePaper(sim)) {
     OptionsShearRate(sim, u, P->G, Gout, PETSC_TRUE);
     if (sim->shear_rate == HBSPH_SHEAR_RATE_PAIR) PetscCall(HbsphHaloUpdate(sim->D, P, P->G, d * d));
-  } else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, sim, u, Gout);
-  else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, sim, u, Gout);
+  } else if (sim->slip_walls) {
+    if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, PETSC_TRUE, sim, u, Gout);
+    else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, PETSC_TRUE, sim, u, Gout);
+  } else if (sim->wall_vel == HBSPH_WALL_VEL_MORRIS) HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_TRUE, PETSC_FALSE, sim, u, Gout);
+  else HBSPH_DIM_DISPATCH(d, ShearRateLoop, PETSC_FALSE, PETSC_FALSE, sim, u, Gout);
   PetscCall(HbsphHaloUpdate(sim->D, P, P->mu, 1));
   if (sim->terms.walls && sim->wall_visc == HBSPH_WALL_VISC_SHEPARD) {
     /* Walls: the kernel-weighted (Shepard) average of the fluid viscosity within their support. */

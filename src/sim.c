@@ -273,6 +273,14 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
     PetscCall(HbsphSimRebuild(sim));
   }
   PetscCall(HbsphParticlesGlobalCounts(sim->P, sim->comm, &sim->n_fluid_global, &sim->n_total_global));
+  {
+    /* free-slip walls come from the scene's options (-upper_wall_slip, -slump_slip), their particles from a
+       checkpoint on restart: the two must agree (the pair loops are chosen by the first) */
+    PetscBool slip = PETSC_FALSE;
+    for (PetscInt i = sim->P->n_fluid; i < sim->P->n_owned && !slip; i++) slip = HbsphIsSlipWall(sim->P, i);
+    PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &slip, 1, MPIU_BOOL, MPI_LOR, sim->comm));
+    PetscCheck(slip == sim->slip_walls, sim->comm, PETSC_ERR_USER_INPUT, "-restart %s: its walls are %s, but this run's options ask for %s walls (-upper_wall_slip, -slump_slip): restart with the options of the run that wrote it", sim->restart_file, slip ? "free slip" : "no slip", sim->slip_walls ? "free-slip" : "no-slip");
+  }
   if (sim->scheme == HBSPH_VISCOUS_IMPLICIT && sim->terms.viscosity) PetscCall(HbsphViscousSolverCreate(sim, &sim->vs));
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(0);

@@ -47,9 +47,12 @@ static PetscBool InWall(const HbsphTank *t, const PetscReal *x)
   return (PetscBool)(beyond && x[1] < t->wall_top);
 }
 
+/* Not in a wall and not below the floor's level: a particle under the slab, or beside the tank below the
+   floor, has left it through a wall or over one, which InWall alone does not see (a slump on a free-slip
+   floor lost one unseen until the Mach check: tau' = 0.05, docs/RESULTS.md). */
 PetscBool HbsphTankFluidInside(const HbsphTank *t, const PetscReal *x)
 {
-  return (PetscBool)!InWall(t, x);
+  return (PetscBool)(!InWall(t, x) && x[1] >= 0.0);
 }
 
 void HbsphTankDomain(const HbsphTank *t, PetscReal top, PetscReal lo[], PetscReal hi[])
@@ -144,7 +147,7 @@ PetscErrorCode HbsphTankCreateParticles(HbsphSim sim, const HbsphTank *t)
     const PetscInt idx[3] = {(PetscInt)(g % n[0]), (PetscInt)((g / n[0]) % n[1]), (PetscInt)(g / ((PetscInt64)n[0] * n[1]))};
     PetscReal      x[3] = {0, 0, 0}, u[3] = {0, 0, 0};
     for (PetscInt k = 0; k < d; k++) x[k] = (k == 1 ? 0.0 : t->lo[k]) + (idx[k] - L + 0.5) * dx;
-    if (InWall(t, x)) PetscCall(HbsphParticlesAppend(sim->P, x, u, sim->eos.rho0, sim->eos.rho0 * vol, g, HBSPH_KIND_WALL));
+    if (InWall(t, x)) PetscCall(HbsphParticlesAppend(sim->P, x, u, sim->eos.rho0, sim->eos.rho0 * vol, g, t->slip ? HBSPH_KIND_SLIP_WALL : HBSPH_KIND_WALL));
     else if (HbsphTankInBlock(t, x)) {
       const PetscReal rho = HbsphHydrostaticDensity(&sim->eos, sim->gravity, t->bhi[1] - x[1]);
       PetscCall(HbsphParticlesAppend(sim->P, x, u, rho, rho * vol, g, HBSPH_KIND_FLUID));

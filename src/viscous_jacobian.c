@@ -1,6 +1,7 @@
 /* The linearised implicit viscous step, PHYSICS.md "Viscous step": the scalar Picard matrix and the exact
    Jacobian (include/hbsph/viscous_linear.h),
-     dF/du = A(mu) (x) I_d + C S diag(d mu/d gd) E.
+     dF/du = A(mu) (x) I_d [+ N] + C S diag(d mu/d gd) E,
+   N the free-slip walls' normal pair terms, d x d per fluid row (below, nslip).
    The Picard operator acts on every velocity component alike, so it is assembled once as a scalar matrix
    over the fluid particles, As (n_fluid x n_fluid), and applied to the interlaced velocity vector as the
    MAIJ matrix As (x) I_d: d times less assembly and d^2 times less matrix memory than the interlaced
@@ -60,7 +61,37 @@ struct _n_HbsphViscousJacobian {
   PetscReal *rc, *rgq;
   PetscInt   cap_pairs, cap_local;
   PetscBool  merged; /* some row lists a neighbour twice (two periodic images in reach): the product takes A x from As */
+  /* free-slip walls (HBSPH_KIND_SLIP_WALL) in this rank's lists: their pair terms -c_ij n n^T u_i are not
+     scalar, so As leaves them out, and the Picard operator (a shell A + N, viscous_solver.c) and the exact
+     Jacobian's product and assembly add N_i = theta dt w_i sum_slip c_ij n_j n_j^T (plus, with G-dependent
+     residuals, their part of G_i tau'_i), d x d per fluid row (allocated only then) */
+  PetscReal *nslip;
+  PetscInt   cap_nslip;
 };
+
+/* Add the free-slip wall pair (c: its Picard coefficient theta dt w_i K_ij mu_ij) to N_i. */
+static inline void SlipAdd(PetscInt d, HbsphViscousJacobian jac, PetscInt i, PetscInt j, PetscReal c)
+{
+  const PetscReal *n = &jac->sim->P->wnormal[j * d];
+  for (PetscInt a = 0; a < d; a++)
+    for (PetscInt b = 0; b < d; b++) jac->nslip[i * d * d + a * d + b] += c * n[a] * n[b];
+}
+
+/* y_i += N_i x_i over the fluid rows (x, y: d per fluid particle) */
+static void SlipMult(PetscInt d, HbsphViscousJacobian jac, const PetscScalar *x, PetscScalar *y)
+{
+  if (!jac->nslip) return;
+  for (PetscInt i = 0; i < jac->sim->P->n_fluid; i++)
+    for (PetscInt a = 0; a < d; a++)
+      for (PetscInt b = 0; b < d; b++) y[i * d + a] += jac->nslip[i * d * d + a * d + b] * x[i * d + b];
+}
+
+static PetscErrorCode SlipZero(HbsphViscousJacobian jac)
+{
+  PetscFunctionBeginUser;
+  if (jac->nslip) PetscCall(PetscArrayzero(jac->nslip, jac->sim->P->dim * jac->sim->P->dim * jac->sim->P->n_fluid));
+  PetscFunctionReturn(0);
+}
 
 PetscErrorCode HbsphViscousJacobianCreate(HbsphSim sim, PetscBool exact, HbsphViscousJacobian *jac)
 {
@@ -123,6 +154,7 @@ PetscErrorCode HbsphViscousJacobianDestroy(HbsphViscousJacobian *jac)
   PetscCall(PetscFree5(J->eself, J->cself, J->dmu, J->xw, J->zw));
   PetscCall(PetscFree4(J->gq, J->ulin, J->Glin, J->dG));
   PetscCall(PetscFree2(J->rc, J->rgq));
+  PetscCall(PetscFree(J->nslip));
   PetscCall(PetscFree(*jac));
   PetscFunctionReturn(0);
 }
@@ -185,6 +217,16 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
     } else if (jac->exact) {
       PetscCall(PetscMalloc3(d * jac->cap_pairs, &jac->e, d * jac->cap_pairs, &jac->c, jac->cap_pairs, &jac->s));
       PetscCall(PetscMalloc5(d * jac->cap_local, &jac->eself, d * jac->cap_local, &jac->cself, jac->cap_local, &jac->dmu, d * jac->cap_local, &jac->xw, jac->cap_local, &jac->zw));
+    }
+  }
+  {
+    PetscBool slip = PETSC_FALSE;
+    for (PetscInt i = nf; i < nloc && !slip; i++) slip = HbsphIsSlipWall(P, i);
+    if (!slip) PetscCall(PetscFree(jac->nslip));
+    else if (!jac->nslip || nf > jac->cap_nslip) {
+      PetscCall(PetscFree(jac->nslip));
+      jac->cap_nslip = nf + nf / 8 + 1;
+      PetscCall(PetscCalloc1(d * d * jac->cap_nslip, &jac->nslip));
     }
   }
   for (PetscInt i = 0; i < nf; i++) maxrow = PetscMax(maxrow, off[i + 1] - off[i]);
@@ -299,9 +341,9 @@ static PetscErrorCode RefreshSlots(HbsphViscousJacobian jac)
   PetscFunctionReturn(0);
 }
 
-/* The scalar Picard matrix at the current viscosity (F(u) = (As (x) I) u - W b for frozen mu): row i,
+/* The scalar Picard matrix at the current viscosity (F(u) = (As (x) I + N) u - W b for frozen mu): row i,
    A_ii = w_i + theta dt sum_j mu_ij w_i K_ij beta_ij, A_ij = -theta dt mu_ij w_i K_ij (fluid j),
-   beta_ij = 1 for fluid j and HbsphWallBeta for a wall. */
+   beta_ij = 1 for fluid j and HbsphWallBeta for a no-slip wall; a free-slip wall's pair goes to N_i. */
 HBSPH_INLINE void PicardLoop(const PetscInt d, HbsphViscousJacobian jac)
 {
   HbsphSim        sim = jac->sim;
@@ -321,7 +363,8 @@ HBSPH_INLINE void PicardLoop(const PetscInt d, HbsphViscousJacobian jac)
         diag += c;
         if (sl >= 0) jac->av[sl] -= c;
         else jac->ov[-1 - sl] -= c;
-      } else diag += c * HbsphWallBeta(sim, i, j);
+      } else if (HbsphIsSlipWall(P, j)) SlipAdd(d, jac, i, j, c);
+      else diag += c * HbsphWallBeta(sim, i, j);
     }
     jac->av[jac->sdiag[i]] += diag;
   }
@@ -359,13 +402,14 @@ HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac
         const PetscInt j = sim->N->idx[q];
         t.fluid          = HbsphIsFluid(P, j);
         t.quadratic      = PETSC_FALSE;
+        t.slip           = PETSC_FALSE;
         t.c              = rc[q];
         if (!t.fluid) { /* the wall's geometry: fdiag and v */
           PetscReal       rij[HBSPH_MAX_DIM];
           const PetscReal r2 = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
           HbsphViscousPairKinematics(d, sim, i, j, rij, r2, P->u, P->G, NULL, &t, NULL);
         }
-        t.fdiag = t.quadratic ? t.f : 1.0;
+        t.fdiag = HbsphViscousPairFdiag(&t);
       } else {
         HbsphViscousPair(d, sim, i, q, P->u, &t);
         if (gq) gq[q] = t.kw * t.dmu;
@@ -376,6 +420,7 @@ HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac
         PicardSlotAdd(jac, jac->slot[q], -c);
       } else {
         diag += c * t.fdiag;
+        if (t.slip) SlipAdd(d, jac, i, sim->N->idx[q], c);
         if (t.quadratic)
           for (PetscInt a = 0; a < d; a++) tau[a] -= c * t.v[a];
       }
@@ -396,7 +441,8 @@ HBSPH_INLINE void PicardLoopOperators(const PetscInt d, HbsphViscousJacobian jac
         if (HbsphIsFluid(P, j)) {
           PicardSlotAdd(jac, jac->slot[q], g);
           diag -= g;
-        } else diag -= g * HbsphWallFactor(sim, i, j);
+        } else if (HbsphIsSlipWall(P, j)) SlipAdd(d, jac, i, j, -g); /* du_ij = -n n^T u_i: not scalar */
+        else diag -= g * HbsphWallFactor(sim, i, j);
       }
     }
     jac->av[jac->sdiag[i]] += diag;
@@ -410,6 +456,7 @@ PetscErrorCode HbsphViscousJacobianAssemblePicard(HbsphViscousJacobian jac)
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
   PetscCall(PetscArrayzero(jac->av, jac->ai[jac->sim->P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[jac->sim->P->n_fluid]));
+  PetscCall(SlipZero(jac));
   if (HbsphOperatorsArePaper(jac->sim)) HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoop, jac);
   else HBSPH_DIM_DISPATCH(jac->sim->P->dim, PicardLoopOperators, jac, NULL, NULL);
   PetscCall(BumpState(jac->As));
@@ -446,14 +493,23 @@ HBSPH_INLINE void ExactLoop(const PetscInt d, HbsphViscousJacobian jac, const Pe
       const PetscReal K    = -tdt * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
       const PetscReal c    = -K * HbsphPairViscosity(sim, i, j); /* the Picard pair coefficient */
 
+      const PetscBool slip = HbsphIsSlipWall(P, j);
+      PetscReal       sdu[HBSPH_MAX_DIM] = {0, 0, 0};
       if (fluid) {
         const PetscInt sl = jac->slot[q];
         diag += c;
         if (sl >= 0) jac->av[sl] -= c;
         else jac->ov[-1 - sl] -= c;
+      } else if (slip) {
+        SlipAdd(d, jac, i, j, c);
+        HbsphSlipWallDifference(d, &P->wnormal[j * d], &P->u[i * d], &P->u[j * d], sdu);
       } else diag += c * beta;
       HbsphVelocityGradientWeight(d, P->vol[j], F, rij, g);
       HbsphShearRateVelocityDerivative(d, dgd_dG, g, e);
+      if (slip) { /* du = -n n^T (u_i - U_j): d gd_i/d u_i gains -(e . n) n */
+        const PetscReal en = HbsphDot(d, e, &P->wnormal[j * d]);
+        for (PetscInt a = 0; a < d; a++) eself[a] -= en * P->wnormal[j * d + a];
+      }
       if (!fluid && sim->wall_visc == HBSPH_WALL_VISC_PAIR) {
         dmi = 1.0;
         dmj = 0.0;
@@ -462,7 +518,7 @@ HBSPH_INLINE void ExactLoop(const PetscInt d, HbsphViscousJacobian jac, const Pe
         dmj = HbsphViscosityPairMeanDerivative(sim->visc_mean, P->mu[j], P->mu[i]);
       }
       for (PetscInt a = 0; a < d; a++) {
-        const PetscReal du = fluid ? P->u[j * d + a] - P->u[i * d + a] : -beta * (P->u[i * d + a] - P->u[j * d + a]); /* a wall: its velocity U_j */
+        const PetscReal du = fluid ? P->u[j * d + a] - P->u[i * d + a] : (slip ? sdu[a] : -beta * (P->u[i * d + a] - P->u[j * d + a])); /* a wall: its velocity U_j */
         eself[a] -= beta * e[a];
         jac->e[q * d + a] = fluid ? e[a] : 0.0;
         cself[a] += K * dmi * du;
@@ -502,6 +558,7 @@ static PetscErrorCode AssembleExactOperators(HbsphViscousJacobian jac, PetscBool
   PetscCall(PetscLogEventBegin(HBSPH_EVENT_VISC_MATRIX, 0, 0, 0, 0));
   PetscCall(PetscArrayzero(jac->av, jac->ai[P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[P->n_fluid]));
+  PetscCall(SlipZero(jac));
   if (from_record && jac->record) {
     /* the residual at this point recorded its pair terms: its K w dmu become gq (the skin's zero) */
     for (PetscInt i = 0; i < P->n_fluid; i++) {
@@ -548,6 +605,7 @@ PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const
   }
   PetscCall(PetscArrayzero(jac->av, jac->ai[jac->sim->P->n_fluid]));
   PetscCall(PetscArrayzero(jac->ov, jac->oi[jac->sim->P->n_fluid]));
+  PetscCall(SlipZero(jac));
   HBSPH_DIM_DISPATCH(jac->sim->P->dim, ExactLoop, jac, G);
   PetscCall(BumpState(jac->As));
   PetscCall(BumpState(jac->A));
@@ -647,7 +705,8 @@ static PetscErrorCode OperatorsMult(HbsphViscousJacobian jac, Vec x, Vec y)
 
   PetscFunctionBeginUser;
   PetscCall(MatMult(jac->A, x, y));
-  if (!jac->ops_viscous) PetscFunctionReturn(0); /* a Newtonian fluid: the Picard matrix is the Jacobian */
+  PetscCall(HbsphViscousJacobianSlipMultAdd(jac, x, y));
+  if (!jac->ops_viscous) PetscFunctionReturn(0); /* a Newtonian fluid: the Picard matrix (with N) is the Jacobian */
   PetscCall(VecGetArrayRead(x, &xa));
   PetscCall(PetscArraycpy(jac->xw, xa, P->n_fluid * d));
   PetscCall(VecRestoreArrayRead(x, &xa));
@@ -695,6 +754,7 @@ PetscErrorCode HbsphViscousJacobianMult(HbsphViscousJacobian jac, Vec x, Vec y)
   else PetscCall(VecZeroEntries(y));
   PetscCall(VecGetArray(y, &ya));
   HBSPH_DIM_DISPATCH(d, ViscosityChangeLoop, jac, ya);
+  SlipMult(d, jac, jac->xw, ya); /* xw holds x */
   PetscCall(VecRestoreArray(y, &ya));
   PetscFunctionReturn(0);
 }
@@ -721,6 +781,7 @@ PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J
   PetscScalar    *vals;
   Mat             E, S, C, CS, Aaij;
   Vec             dmu;
+  PetscBool       slip;
 
   PetscFunctionBeginUser;
   PetscCheck(!jac->ops, jac->sim->comm, PETSC_ERR_SUP, "The assembled exact Jacobian is that of the paper's operators (-visc_jacobian assembled -operators paper)");
@@ -788,11 +849,50 @@ PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J
   PetscCall(MatConvert(jac->A, MATAIJ, MAT_INITIAL_MATRIX, &Aaij));
   PetscCall(MatAXPY(*J, 1.0, Aaij, DIFFERENT_NONZERO_PATTERN));
   PetscCall(MatDestroy(&Aaij));
+  PetscCall(HbsphViscousJacobianHasSlip(jac, &slip));
+  if (slip) {
+    /* the free-slip walls' N_i, d x d on the diagonal (on every rank: the calls are collective) */
+    Mat Ns;
+    PetscCall(CreateAIJ(sim->comm, nf * d, nf * d, d, &Ns));
+    for (PetscInt i = 0; i < nf && jac->nslip; i++)
+      for (PetscInt a = 0; a < d; a++) {
+        PetscInt r = (jac->fstart + i) * d + a, cl[HBSPH_MAX_DIM];
+        for (PetscInt b = 0; b < d; b++) cl[b] = (jac->fstart + i) * d + b;
+        PetscCall(MatSetValues(Ns, 1, &r, d, cl, &jac->nslip[i * d * d + a * d], ADD_VALUES));
+      }
+    PetscCall(MatAssemblyBegin(Ns, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(Ns, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAXPY(*J, 1.0, Ns, DIFFERENT_NONZERO_PATTERN));
+    PetscCall(MatDestroy(&Ns));
+  }
   PetscCall(MatDestroy(&CS));
   PetscCall(MatDestroy(&E));
   PetscCall(MatDestroy(&S));
   PetscCall(MatDestroy(&C));
   PetscCall(VecDestroy(&dmu));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousJacobianHasSlip(HbsphViscousJacobian jac, PetscBool *slip)
+{
+  PetscFunctionBeginUser;
+  *slip = jac->nslip ? PETSC_TRUE : PETSC_FALSE;
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, slip, 1, MPIU_BOOL, MPI_LOR, jac->sim->comm));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousJacobianSlipMultAdd(HbsphViscousJacobian jac, Vec x, Vec y)
+{
+  const PetscScalar *xa;
+  PetscScalar       *ya;
+
+  PetscFunctionBeginUser;
+  if (!jac->nslip) PetscFunctionReturn(0);
+  PetscCall(VecGetArrayRead(x, &xa));
+  PetscCall(VecGetArray(y, &ya));
+  SlipMult(jac->sim->P->dim, jac, xa, ya);
+  PetscCall(VecRestoreArray(y, &ya));
+  PetscCall(VecRestoreArrayRead(x, &xa));
   PetscFunctionReturn(0);
 }
 

@@ -30,6 +30,7 @@ struct _n_HbsphViscousSolver {
   HbsphViscousJacobian  jac;
   HbsphViscJacobianType jtype;
   Mat                   J;          /* the Jacobian SNES sees (A, a shell of the factored exact Jacobian, or its assembly) */
+  Mat                   Jp;         /* the Picard operator: A, or with free-slip walls the shell A + N (HbsphViscousJacobianSlipMultAdd) */
   KSP                   ksps;       /* the scalar solve applied to each component (prefix -scalar_) */
   Vec                   xs, ys;     /* one component */
   PetscReal            *G;          /* velocity gradients of the velocity in P */
@@ -193,6 +194,21 @@ static PetscErrorCode FormJacobian(SNES snes, Vec U, Mat J, Mat Pmat, void *ctx)
       PetscCall(MatAssemblyEnd(J, MAT_FINAL_ASSEMBLY));
     }
   }
+  PetscFunctionReturn(0);
+}
+
+/* The Picard operator with free-slip walls: (As (x) I) x + N x (their normal pair terms, not scalar; the
+   component preconditioner stays the scalar solve on As) */
+static PetscErrorCode PicardShellMult(Mat J, Vec x, Vec y)
+{
+  HbsphViscousSolver vs;
+  Mat                A;
+
+  PetscFunctionBeginUser;
+  PetscCall(MatShellGetContext(J, &vs));
+  PetscCall(HbsphViscousJacobianGetPicard(vs->jac, NULL, &A));
+  PetscCall(MatMult(A, x, y));
+  PetscCall(HbsphViscousJacobianSlipMultAdd(vs->jac, x, y));
   PetscFunctionReturn(0);
 }
 
@@ -477,6 +493,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     PetscCall(SNESReset(npc));
   }
   PetscCall(MatDestroy(&vs->J));
+  PetscCall(MatDestroy(&vs->Jp));
   PetscCall(VecDestroy(&vs->U));
   PetscCall(VecDestroy(&vs->B));
   PetscCall(VecDestroy(&vs->U0));
@@ -491,11 +508,22 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     vs->capG = nf * d * d + (nf * d * d) / 8;
     PetscCall(PetscMalloc1(vs->capG, &vs->G));
   }
+  {
+    PetscBool slip;
+    PetscCall(HbsphViscousJacobianHasSlip(vs->jac, &slip));
+    if (slip) {
+      PetscCall(MatCreateShell(sim->comm, nf * d, nf * d, PETSC_DETERMINE, PETSC_DETERMINE, vs, &vs->Jp));
+      PetscCall(MatShellSetOperation(vs->Jp, MATOP_MULT, (void (*)(void))PicardShellMult));
+    } else {
+      PetscCall(PetscObjectReference((PetscObject)A));
+      vs->Jp = A;
+    }
+  }
   switch (vs->jtype) {
   case HBSPH_VISC_JACOBIAN_PICARD:
   case HBSPH_VISC_JACOBIAN_MF: /* the SNES's own matrix-free operator (-snes_mf_operator) replaces J */
-    PetscCall(PetscObjectReference((PetscObject)A));
-    vs->J = A;
+    PetscCall(PetscObjectReference((PetscObject)vs->Jp));
+    vs->J = vs->Jp;
     break;
   case HBSPH_VISC_JACOBIAN_EXACT:
     PetscCall(MatCreateShell(sim->comm, nf * d, nf * d, PETSC_DETERMINE, PETSC_DETERMINE, vs, &vs->J));
@@ -516,7 +544,7 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
   }
   PetscCall(SNESSetFunction(vs->snes, NULL, FormFunction, vs));
   PetscCall(SNESSetJacobian(vs->snes, vs->J, A, FormJacobian, vs));
-  if (npc) PetscCall(SNESSetJacobian(npc, A, A, FormJacobian, vs));
+  if (npc) PetscCall(SNESSetJacobian(npc, vs->Jp, A, FormJacobian, vs));
   PetscCall(VecDestroy(&vs->xs));
   PetscCall(VecDestroy(&vs->ys));
   PetscCall(KSPDestroy(&vs->ksps));
@@ -650,7 +678,8 @@ PetscErrorCode HbsphViscousSolverCreate(HbsphSim sim, HbsphViscousSolver *vs)
     PetscCall(KSPGetPC(ksp, &pc));
     PetscCall(PCGetType(pc, &type));
     PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCSHELL, &shell));
-    /* the Picard operator is As (x) I_d (MAIJ): only the component preconditioner (or none) applies to it */
+    /* the Picard operator is As (x) I_d (MAIJ; with free-slip walls a shell adding N): only the component
+       preconditioner (or none) applies to it */
     PetscCheck(shell || sim->visc_preset == HBSPH_VISC_SOLVER_FIXEDPOINT, sim->comm, PETSC_ERR_USER_INPUT,
                "-pc_type %s cannot act on the viscous step's Picard operator As (x) I_d: choose the scalar preconditioner applied to each velocity component with -scalar_pc_type %s", type, type);
   }
@@ -670,6 +699,7 @@ PetscErrorCode HbsphViscousSolverDestroy(HbsphViscousSolver *vs)
   PetscCall(SNESDestroy(&(*vs)->snes));
   PetscCall(KSPDestroy(&(*vs)->ksps));
   PetscCall(MatDestroy(&(*vs)->J));
+  PetscCall(MatDestroy(&(*vs)->Jp));
   PetscCall(HbsphViscousJacobianDestroy(&(*vs)->jac));
   PetscCall(VecDestroy(&(*vs)->U));
   PetscCall(VecDestroy(&(*vs)->B));
@@ -864,7 +894,7 @@ static PetscErrorCode SolveWithPicardFallback(HbsphViscousSolver vs, PetscBool *
   PetscCall(SNESGetTolerances(vs->snes, &atol, &rtol, &stol, &maxit, &maxf));
   PetscCall(SNESGetJacobian(vs->snes, &Amat, NULL, NULL, NULL));
   PetscCall(PetscObjectReference((PetscObject)Amat));
-  PetscCall(SNESSetJacobian(vs->snes, A, A, FormJacobian, vs));
+  PetscCall(SNESSetJacobian(vs->snes, vs->Jp, A, FormJacobian, vs));
   /* l2: Picard steps scaled to minimise ||F||^2 along them. With the pair shear rate (-operators accurate)
      full steps cycle at a yield event (the 12 x 12 Bingham cavity at gd0 = 1e-3: a period of 50 iterations
      between ||F|| = 0.36 and 0.50), where l2 converges in 123 (full steps damped by 0.5: 178); with the
@@ -930,6 +960,13 @@ PetscErrorCode HbsphViscousSolverGetObjects(HbsphViscousSolver vs, SNES *snes, V
   if (U) *U = vs->U;
   if (B) *B = vs->B;
   if (A) PetscCall(HbsphViscousJacobianGetPicard(vs->jac, NULL, A));
+  PetscFunctionReturn(0);
+}
+
+PetscErrorCode HbsphViscousSolverGetPicardOperator(HbsphViscousSolver vs, Mat *Jp)
+{
+  PetscFunctionBeginUser;
+  *Jp = vs->Jp;
   PetscFunctionReturn(0);
 }
 

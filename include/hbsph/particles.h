@@ -8,7 +8,12 @@
 #include <petscsys.h>
 #include <hbsph/kernel.h>
 
-typedef enum { HBSPH_KIND_FLUID = 0, HBSPH_KIND_WALL = 1 } HbsphKind;
+/* Wall particles stand for no-slip walls (the viscous term and the shear rate see their velocity, at rest,
+   moving, or extrapolated by -wall_velocity) or free-slip walls (HBSPH_KIND_SLIP_WALL: they show a fluid
+   particle its own tangential velocity and their own normal one, HbsphSlipWallDifference: no tangential
+   stress, the normal motion resisted as at a no-slip wall); pressure, continuity and shifting treat both
+   alike. */
+typedef enum { HBSPH_KIND_FLUID = 0, HBSPH_KIND_WALL = 1, HBSPH_KIND_SLIP_WALL = 2 } HbsphKind;
 
 /* Optional groups of scratch fields, allocated only for runs that use them (HbsphParticlesEnableFields):
    the others stay NULL and cost no memory. */
@@ -74,6 +79,29 @@ PetscErrorCode HbsphParticlesUnpack(HbsphParticles *P, PetscInt i, const PetscRe
 PetscErrorCode HbsphParticlesAppend(HbsphParticles *P, const PetscReal *x, const PetscReal *u, PetscReal rho, PetscReal mass, PetscInt64 gid, HbsphKind kind);
 PetscErrorCode HbsphParticlesCountFluid(HbsphParticles *P);
 PetscErrorCode HbsphParticlesGlobalCounts(const HbsphParticles *P, MPI_Comm comm, PetscInt64 *n_fluid, PetscInt64 *n_total);
+
+/* The weight of a wall particle's velocity difference in the viscous term and the shear rate for walls with
+   their own velocity: 1 (no slip), 0 for a free-slip wall (kind of a wall particle), whose normal part
+   HbsphSlipWallDifference adds. */
+static inline PetscReal HbsphWallNoSlip(PetscReal kind)
+{
+  return kind == (PetscReal)HBSPH_KIND_SLIP_WALL ? 0.0 : 1.0;
+}
+
+/* The velocity difference a free-slip wall particle (normal n of its wall surface, velocity U) shows a
+   fluid particle of velocity u_i: du = -(n . (u_i - U)) n, the normal part of the no-slip wall's
+   difference at rest, and no tangential part (a ghost with u_i's tangential velocity). */
+static inline void HbsphSlipWallDifference(PetscInt d, const PetscReal *n, const PetscReal *ui, const PetscReal *U, PetscReal *du)
+{
+  PetscReal s = 0.0;
+  for (PetscInt a = 0; a < d; a++) s += n[a] * (ui[a] - U[a]);
+  for (PetscInt a = 0; a < d; a++) du[a] = -s * n[a];
+}
+
+static inline PetscBool HbsphIsSlipWall(const HbsphParticles *P, PetscInt i)
+{
+  return P->kind[i] == (PetscReal)HBSPH_KIND_SLIP_WALL ? PETSC_TRUE : PETSC_FALSE;
+}
 
 static inline PetscBool HbsphIsFluid(const HbsphParticles *P, PetscInt i)
 {

@@ -23,6 +23,7 @@ typedef struct {
   HbsphBlockShape shape;
   PetscReal       blo[HBSPH_MAX_DIM], bhi[HBSPH_MAX_DIM]; /* the block's box (the cylinder's height in index 1) */
   PetscReal       centre[HBSPH_MAX_DIM], radius;          /* the cylinder */
+  PetscBool       slip;                                   /* the walls free slip (HBSPH_KIND_SLIP_WALL), else no slip */
 } HbsphTank;
 
 /* This rank's share of the tank's wall particles and the block's fluid particles. */
@@ -33,7 +34,8 @@ PetscReal HbsphTankParticleEstimate(const HbsphTank *t);
 /* The signed distance of x from the tank's inner surface (floor and side walls), positive in the walls, and
    the unit normal from the fluid into the wall (HbsphBoxSurface of the open box). */
 PetscReal HbsphTankWallSurface(const HbsphTank *t, const PetscReal *x, PetscReal *normal);
-/* False once a fluid particle at x is inside a wall (the floor slab, or a side wall below its top). */
+/* False once a fluid particle at x is inside a wall (the floor slab, or a side wall below its top) or below
+   the floor's level (through or around the walls). */
 PetscBool HbsphTankFluidInside(const HbsphTank *t, const PetscReal *x);
 /* What the tank scenes share, for a scene whose context begins with its HbsphTank: its particles, wall
    surface and inside test; gravity, no periodic direction, every term on (free surface and shifting

@@ -33,17 +33,26 @@ static inline PetscBool HbsphOperatorsHaveExactJacobian(HbsphSim sim)
 typedef struct {
   PetscReal c;                 /* the pair's part of a_v,i is c du: K_ij w_ij mu_ij (walls at rest or Morris: times f) */
   PetscReal f;                 /* walls: u_j - u_i = -f (u_i - U_w) [+ G_i v] */
-  PetscReal fdiag;             /* the coefficient of u_i in c du is -c fdiag: 1, or beta^2 for quadratic walls */
+  PetscReal fdiag;             /* the scalar matrix's coefficient of u_i in c du is -c fdiag: 1, beta^2 for quadratic
+                                  walls, 0 for a free-slip wall (its normal -c n n^T is not scalar: HbsphViscousJacobian) */
   PetscReal v[HBSPH_MAX_DIM];  /* quadratic walls: v_ij */
   PetscReal du[HBSPH_MAX_DIM]; /* u_j - u_i (walls at rest or Morris: U_w - u_i, f being in c) */
   PetscReal gd, mu;            /* the pair's shear rate (-shear_rate pair; else -1) and viscosity mu_ij */
   PetscReal dmu;               /* d mu_ij / d gd (-shear_rate pair; else 0) */
   PetscReal kw;                /* K_ij w_ij: c = kw mu_ij (walls at rest or Morris: times f) */
   PetscReal w, r2;             /* the pair weight w_ij of -visc_operator and |r_ij|^2 */
-  PetscBool fluid, quadratic;
+  PetscBool fluid, quadratic, slip; /* slip: a free-slip wall, du = -(n . (u_i - U_w)) n (HbsphSlipWallDifference) */
 } HbsphViscousPairTerm;
 
-/* The pair's kinematics: t->fluid, quadratic, f, v and du (u_j - u_i; a wall's -f (u_i - U_w) [+ G_i v]) at
+/* The scalar Picard matrix's coefficient of u_i in the pair term c du, as a multiple of -c: 1 (fluid
+   neighbours and walls at rest or Morris, whose f is in c), f = beta^2 for a quadratic wall, 0 for a
+   free-slip wall (its -c n n^T is not scalar). */
+static inline PetscReal HbsphViscousPairFdiag(const HbsphViscousPairTerm *t)
+{
+  return t->slip ? 0.0 : (t->quadratic ? t->f : 1.0);
+}
+
+/* The pair's kinematics: t->fluid, slip, quadratic, f, v and du (u_j - u_i; a wall's -f (u_i - U_w) [+ G_i v]) at
    the velocities u (owned + ghosts) with the gradients G (for the quadratic wall's G_i v) and, if Gq is
    given (-shear_rate pair), the pair's midpoint gradient from the gradients Gs. For fixed positions they are
    linear in (u, G, Gs): given a direction x (the walls' entries zero) and its gradients, they are the
@@ -53,22 +62,31 @@ HBSPH_INLINE void HbsphViscousPairKinematics(const PetscInt d, HbsphSim sim, Pet
   const HbsphParticles *P = sim->P;
   PetscReal             rji[HBSPH_MAX_DIM], n[HBSPH_MAX_DIM], beta = 1.0, d_i = 0.0;
 
+  /* a free-slip wall: a wall at rest (its own velocity, beta = 0) whatever -wall_velocity, with the normal
+     difference only */
+  const PetscBool         slip = HbsphIsSlipWall(P, j);
+  const HbsphWallVelocity wk   = slip ? HBSPH_WALL_VEL_ZERO : sim->wall_vel;
+
   for (PetscInt a = 0; a < d; a++) rji[a] = -rij[a];
   t->fluid     = HbsphIsFluid(P, j);
-  t->quadratic = (PetscBool)(!t->fluid && sim->wall_vel == HBSPH_WALL_VEL_QUADRATIC);
+  t->slip      = slip;
+  t->quadratic = (PetscBool)(!t->fluid && wk == HBSPH_WALL_VEL_QUADRATIC);
   t->f         = 0.0;
   if (t->fluid)
     for (PetscInt a = 0; a < d; a++) t->du[a] = u[j * d + a] - u[i * d + a];
-  else {
+  else if (slip) {
+    beta = 0.0;
+    HbsphSlipWallDifference(d, &P->wnormal[j * d], &u[i * d], &u[j * d], t->du);
+  } else {
     beta = HbsphWallBeta(sim, i, j);
-    t->f = HbsphWallDiffFactor(sim->wall_vel, beta);
-    if (sim->wall_vel != HBSPH_WALL_VEL_ZERO) d_i = HbsphWallPairGeometry(sim, i, j, n);
+    t->f = HbsphWallDiffFactor(wk, beta);
+    if (wk != HBSPH_WALL_VEL_ZERO) d_i = HbsphWallPairGeometry(sim, i, j, n);
     if (t->quadratic) HbsphQuadraticWallVector(d, beta, P->wdist[j], n, rji, t->v);
     HbsphWallDifference(d, t->f, &u[i * d], &u[j * d], &G[i * d * d], t->quadratic ? t->v : NULL, t->du);
   }
   if (Gq) {
     if (t->fluid) HbsphPairGradient(d, &Gs[i * d * d], &Gs[j * d * d], t->du, rji, r2, Gq);
-    else HbsphWallPairGradient(d, sim->wall_vel, beta, d_i, P->wdist[j], n, &Gs[i * d * d], &u[i * d], &u[j * d], t->du, rji, r2, Gq);
+    else HbsphWallPairGradient(d, wk, beta, d_i, P->wdist[j], n, &Gs[i * d * d], &u[i * d], &u[j * d], t->du, rji, r2, Gq);
   }
 }
 
@@ -104,8 +122,8 @@ HBSPH_INLINE void HbsphViscousPairLaw(const PetscInt d, HbsphSim sim, PetscInt i
   t->r2    = r2;
   t->kw    = K * w;
   t->c     = t->kw * mu;
-  t->fdiag = t->quadratic ? t->f : 1.0;
-  if (!t->fluid && !t->quadratic) {
+  t->fdiag = HbsphViscousPairFdiag(t);
+  if (!t->fluid && !t->quadratic && !t->slip) {
     /* c (-f (u_i - U_w)) as (c f) (U_w - u_i): the rounding of the paper's operators' pair loop (viscous.c ViscousLoop) */
     t->c *= t->f;
     for (PetscInt a = 0; a < d; a++) t->du[a] = -(u[i * d + a] - u[j * d + a]);

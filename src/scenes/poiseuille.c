@@ -1,15 +1,20 @@
 /* Plane Poiseuille flow between no-slip walls at y = 0 and y = H, periodic along x (and z in 3D), driven
    by a pressure gradient G applied as a body force G/rho0 along x; fluid at rest at t = 0. With
-   -upper_wall_speed U the wall y = H slides along x (plane Couette-Poiseuille flow).
+   -upper_wall_speed U the wall y = H slides along x (plane Couette-Poiseuille flow); with -upper_wall_slip it
+   is a free-slip wall (no tangential stress), and the profile is the lower half of the channel of height 2 H
+   (the incline's, with G for rho g sin(alpha)).
    Layout (PHYSICS.md "The benchmark"): ny rows from wall to wall inclusive, dx = H/(ny - 1), wall rows at
    y = 0 and y = H plus further ghost rows behind them (-wall_layers in all), fluid rows at y = j dx,
-   j = 1 .. ny - 2. */
+   j = 1 .. ny - 2. A free-slip wall is left out of the viscous operators (HBSPH_KIND_SLIP_WALL), so its
+   surface lies half a spacing beyond the last fluid row, as a free surface does (the incline, the tank's
+   floor): with -upper_wall_slip, dx = H/(ny - 3/2) and the upper wall rows start at y = H + dx/2. */
 #include <hbsph/hbsph.h>
 #include <hbsph/exact.h>
 
 typedef struct {
   PetscReal H, G, lx, U;
   PetscInt  ny, nx, nz;
+  PetscBool slip; /* the upper wall free slip */
 } Poiseuille;
 
 /* The model's ideal (unregularised) exact profile: the Herschel-Bulkley channel with walls at rest; with
@@ -23,7 +28,8 @@ static PetscErrorCode Exact(HbsphSim sim, const PetscReal *x, PetscReal *u)
   PetscFunctionBeginUser;
   HbsphRheologyEffective(sim->mu_fn, &sim->rheo, &n, &tau0);
   for (PetscInt d = 0; d < sim->dim; d++) u[d] = 0.0;
-  if (s->U == 0.0) u[0] = HbsphPoiseuilleExact(x[1], s->H, s->G, k, n, tau0);
+  if (s->slip) u[0] = HbsphPoiseuilleExact(PetscMin(x[1], s->H), 2.0 * s->H, s->G, k, n, tau0);
+  else if (s->U == 0.0) u[0] = HbsphPoiseuilleExact(x[1], s->H, s->G, k, n, tau0);
   else u[0] = s->U * x[1] / s->H + 0.5 * s->G / k * x[1] * (s->H - x[1]); /* G = 0 unless Newtonian */
   PetscFunctionReturn(0);
 }
@@ -55,7 +61,7 @@ static PetscErrorCode CreateParticles(HbsphSim sim)
   for (PetscInt64 g = sim->rank; g < total; g += sim->size) {
     const PetscInt  ix = (PetscInt)(g % s->nx), j = jlo + (PetscInt)((g / s->nx) % nyt), iz = (PetscInt)(g / ((PetscInt64)s->nx * nyt));
     PetscReal       x[3] = {(ix + 0.5) * dx, j * dx, (iz + 0.5) * dx};
-    const HbsphKind kind = (j <= 0 || j >= s->ny - 1) ? HBSPH_KIND_WALL : HBSPH_KIND_FLUID;
+    const HbsphKind kind = j <= 0 ? HBSPH_KIND_WALL : (j >= s->ny - 1 ? (s->slip ? HBSPH_KIND_SLIP_WALL : HBSPH_KIND_WALL) : HBSPH_KIND_FLUID);
     PetscReal       u[3] = {j >= s->ny - 1 ? s->U : 0.0, 0.0, 0.0};
     PetscCall(HbsphParticlesAppend(sim->P, x, u, sim->eos.rho0, mass, g, kind));
   }
@@ -67,7 +73,7 @@ static PetscErrorCode View(HbsphSim sim, PetscViewer viewer)
   const Poiseuille *s = (const Poiseuille *)sim->scene.ctx;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscViewerASCIIPrintf(viewer, "Channel: %" PetscInt_FMT " rows wall to wall, H %g, G %g, periodic length %g%s\n", s->ny, (double)s->H, (double)s->G, (double)s->lx, s->U != 0.0 ? ", upper wall sliding" : ""));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Channel: %" PetscInt_FMT " rows wall to wall, H %g, G %g, periodic length %g%s\n", s->ny, (double)s->H, (double)s->G, (double)s->lx, s->U != 0.0 ? ", upper wall sliding" : (s->slip ? ", upper wall free slip" : "")));
   PetscFunctionReturn(0);
 }
 
@@ -80,6 +86,7 @@ static PetscErrorCode Report(HbsphSim sim, HbsphSummary summary)
   PetscCall(HbsphSummaryAddReal(summary, "height", s->H));
   PetscCall(HbsphSummaryAddReal(summary, "dpdx", s->G));
   PetscCall(HbsphSummaryAddReal(summary, "upper_wall_speed", s->U));
+  PetscCall(HbsphSummaryAddBool(summary, "upper_wall_slip", s->slip));
   PetscFunctionReturn(0);
 }
 
@@ -93,7 +100,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   scene->ctx     = s;
   PetscOptionsBegin(sim->comm, NULL, "Scene poiseuille: plane Poiseuille flow (the paper's benchmark)", "hbsph");
   s->ny = 21;
-  PetscCall(PetscOptionsInt("-ny", "Particle rows across the channel, wall to wall inclusive (dx = H/(ny-1))", "", s->ny, &s->ny, NULL));
+  PetscCall(PetscOptionsInt("-ny", "Particle rows across the channel, wall to wall inclusive (dx = H/(ny-1); H/(ny - 3/2) with -upper_wall_slip)", "", s->ny, &s->ny, NULL));
   PetscCheck(s->ny >= 5, sim->comm, PETSC_ERR_USER_INPUT, "-ny %" PetscInt_FMT " is out of range: allowed >= 5 (three fluid rows inside the kernel support of 3 dx)", s->ny);
   s->H = 0.5;
   PetscCall(PetscOptionsReal("-height", "Channel height H (m)", "", s->H, &s->H, NULL));
@@ -104,7 +111,10 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   s->U = 0.0;
   PetscCall(PetscOptionsReal("-upper_wall_speed", "Speed U of the upper wall y = H along x (m/s): plane Couette-Poiseuille flow; the exact profile needs -dpdx 0 unless -rheology newtonian", "", s->U, &s->U, NULL));
   PetscCheck(PetscAbsReal(s->U) < PETSC_MAX_REAL, sim->comm, PETSC_ERR_USER_INPUT, "-upper_wall_speed %g is out of range: allowed finite", (double)s->U);
-  sim->dx = s->H / (s->ny - 1);
+  s->slip = PETSC_FALSE;
+  PetscCall(PetscOptionsBool("-upper_wall_slip", "The upper wall y = H free slip (no tangential stress) instead of no slip: the exact profile is the lower half of the channel of height 2 H", "", s->slip, &s->slip, NULL));
+  PetscCheck(!s->slip || s->U == 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-upper_wall_slip and -upper_wall_speed %g exclude each other: a free-slip wall carries no tangential stress, so it drives no flow", (double)s->U);
+  sim->dx = s->H / (s->slip ? s->ny - 1.5 : s->ny - 1);
   lx_in   = 12 * sim->dx;
   PetscCall(PetscOptionsReal("-lx", "Periodic length along x (and z in 3D) (m); rounded to whole spacings; default 12 dx", "", lx_in, &lx_in, NULL));
   PetscCheck(lx_in > 0.0, sim->comm, PETSC_ERR_USER_INPUT, "-lx %g is out of range: allowed > 0", (double)lx_in);
@@ -123,9 +133,10 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
     scene->periodic[k] = PETSC_TRUE;
   }
   scene->lo[1]            = -(sim->wall_layers - 0.5) * sim->dx;
-  scene->hi[1]            = s->H + (sim->wall_layers - 0.5) * sim->dx;
+  scene->hi[1]            = (s->slip ? (s->ny - 1) * sim->dx : s->H) + (sim->wall_layers - 0.5) * sim->dx; /* the upper wall's first row */
   scene->periodic[1]      = PETSC_FALSE;
   scene->exact            = Exact;
+  sim->slip_walls         = s->slip;
   scene->create_particles = CreateParticles;
   scene->fluid_inside     = FluidInside;
   scene->wall_surface     = WallSurface;
@@ -141,7 +152,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   scene->operators = HBSPH_OPERATORS_ACCURATE;
   if (s->U != 0.0 && s->G != 0.0 && sim->mu_fn != HbsphRheologyNewtonian) scene->exact = NULL; /* no closed form */
   {
-    PetscReal u[3], xc[3] = {0.0, 0.5 * s->H, 0.0};
+    PetscReal u[3], xc[3] = {0.0, s->slip ? s->H : 0.5 * s->H, 0.0};
     PetscCall(Exact(sim, xc, u));
     scene->u_ref = PetscMax(PetscAbsReal(u[0]), PetscAbsReal(s->U));
   }
@@ -150,7 +161,7 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Poiseuille(HbsphSim sim, HbsphScene
   {
     PetscReal n;
     HbsphRheologyEffective(sim->mu_fn, &sim->rheo, &n, NULL);
-    scene->stress_ref = 0.5 * s->G * s->H + (s->U != 0.0 ? sim->tau_yield + sim->rheo.k * PetscPowReal(PetscAbsReal(s->U) / s->H, n) : 0.0);
+    scene->stress_ref = (s->slip ? 1.0 : 0.5) * s->G * s->H + (s->U != 0.0 ? sim->tau_yield + sim->rheo.k * PetscPowReal(PetscAbsReal(s->U) / s->H, n) : 0.0);
   }
   PetscFunctionReturn(0);
 }

@@ -1,6 +1,6 @@
 /* The slump test: a block of height H0 and width D0 (2D, plane strain) or a cylinder of height H0 and
    diameter D0 (3D) of a yield-stress fluid, released at rest (the mould lifted at t = 0: hydrostatic
-   density, include/hbsph/tank.h) on a no-slip floor centred under it, slumps and spreads until the yield
+   density, include/hbsph/tank.h) on a no-slip floor centred under it (-slump_slip: free slip), slumps and spreads until the yield
    stress stops it; the run ends at rest, when the kinetic energy has fallen below -ke_stop (default 1e-3)
    of its peak. The floor (-slump_floor, default long enough for the shallow-layer deposit below) ends in
    low walls; a deposit that reaches one is reported (floor_end_reached), never cut.
@@ -54,7 +54,7 @@ static PetscErrorCode View(HbsphSim sim, PetscViewer viewer)
 
   PetscFunctionBeginUser;
   Lubrication(sim, sim->tau_yield, &R, &h0);
-  PetscCall(PetscViewerASCIIPrintf(viewer, "Slump: %s of height %g and %s %g, %" PetscInt_FMT " particles across the height, floor %g; tau' = tau0/(rho0 g H0) = %g: Pashias s/H0 = %g, shallow-layer spread %g; at rest below -ke_stop %g of the peak kinetic energy\n", sim->dim == 2 ? "block" : "cylinder", (double)s->H0, sim->dim == 2 ? "width" : "diameter", (double)s->D0, s->n, (double)s->floor,
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Slump: %s of height %g and %s %g, %" PetscInt_FMT " particles across the height, %s floor %g; tau' = tau0/(rho0 g H0) = %g: Pashias s/H0 = %g, shallow-layer spread %g; at rest below -ke_stop %g of the peak kinetic energy\n", sim->dim == 2 ? "block" : "cylinder", (double)s->H0, sim->dim == 2 ? "width" : "diameter", (double)s->D0, s->n, s->tank.slip ? "free-slip" : "no-slip", (double)s->floor,
                                    (double)(sim->tau_yield / (sim->eos.rho0 * sim->gravity * s->H0)), (double)(1.0 - 2.0 * sim->tau_yield / (sim->eos.rho0 * sim->gravity * s->H0) * (1.0 - PetscLogReal(2.0 * sim->tau_yield / (sim->eos.rho0 * sim->gravity * s->H0)))), (double)(2.0 * R), (double)sim->ke_stop));
   PetscFunctionReturn(0);
 }
@@ -107,6 +107,7 @@ static PetscErrorCode Report(HbsphSim sim, HbsphSummary summary)
   PetscCall(HbsphSummaryAddReal(summary, "spread_lubrication", R < PETSC_MAX_REAL ? 2.0 * R : PETSC_MAX_REAL));
   PetscCall(HbsphSummaryAddReal(summary, "final_height_lubrication", h0));
   PetscCall(HbsphSummaryAddReal(summary, "mach", sim->umax / sim->eos.c0));
+  PetscCall(HbsphSummaryAddBool(summary, "floor_slip", s->tank.slip));
   PetscCall(HbsphSummaryAddBool(summary, "floor_end_reached", (PetscBool)(PetscMax(ext[0], ext[1]) + 0.5 * dx >= 0.5 * s->floor - dx)));
   PetscFunctionReturn(0);
 }
@@ -180,7 +181,10 @@ PETSC_EXTERN PetscErrorCode HbsphSceneCreate_Slump(HbsphSim sim, HbsphScene *sce
   s->tau_prime = 0.0;
   PetscCall(PetscOptionsReal("-slump_tau_prime", "Dimensionless yield stress tau' = tau0/(rho0 g H0): sets -hb_tau0 (default: unset, -hb_tau0 applies)", "", s->tau_prime, &s->tau_prime, &s->tau_prime_set));
   PetscCheck(!s->tau_prime_set || (s->tau_prime > 0.0 && s->tau_prime < PETSC_MAX_REAL), sim->comm, PETSC_ERR_USER_INPUT, "-slump_tau_prime %g is out of range: allowed > 0", (double)s->tau_prime);
+  s->tank.slip = PETSC_FALSE;
+  PetscCall(PetscOptionsBool("-slump_slip", "Free-slip floor and end walls (no tangential stress, Pashias's assumption) instead of no slip", "", s->tank.slip, &s->tank.slip, NULL));
   PetscOptionsEnd();
+  sim->slip_walls = s->tank.slip;
   sim->dx = s->H0 / s->n;
   {
     PetscInt nw = (PetscInt)PetscFloorReal(s->D0 / sim->dx + 0.5);

@@ -18,7 +18,11 @@
    7. the exact Jacobian (the paper's: factored and assembled) equals central differences of the residual;
    and for every set:
    8. the explicit step's viscous acceleration (symmetric pair terms once per pair) equals the residual's
-      full loop to round-off, at non-uniform densities and masses.
+      full loop to round-off, at non-uniform densities and masses;
+   and with the upper wall free slip (-upper_wall_slip; 5 and 6 model no-slip walls and are skipped):
+   9. a uniform velocity has zero shear rate and zero viscous acceleration in every row that sees only fluid
+      and the free-slip wall, while the rows next to the no-slip wall at rest feel it; 3, 4, 7 and 8 then
+      check the slip wall's rows like the others.
    Values that depend on a particle are functions of its global id, so ghosts agree with their owners. */
 #include <hbsph/viscous_terms.h>
 
@@ -33,6 +37,7 @@ static PetscReal Hash01(PetscReal gid, PetscInt salt)
 
 static int       failures     = 0;
 static PetscBool moving_walls = PETSC_FALSE;
+static PetscBool slip_walls   = PETSC_FALSE; /* -upper_wall_slip (the scene's option) */
 static PetscReal body_x       = 0.0; /* the scene's body force along x, kept before TestUniformPressure zeroes it */
 
 /* A wall particle's prescribed velocity: at rest, or (-test_moving_walls) sliding along x, tangentially. */
@@ -277,6 +282,89 @@ static PetscErrorCode Disorder(HbsphSim sim)
   PetscFunctionReturn(0);
 }
 
+/* 9. With the upper wall free slip, the fluid moving uniformly along it (U = (0.7, 0, 0.3)) over walls at
+   rest: a row whose support holds only fluid and free-slip walls sees no velocity difference (the slip wall
+   shows it its own tangential velocity and is left out of the operators' sums), so its shear rate and
+   viscous acceleration vanish to round-off (bound 1e-12 of the largest values of the rows next to the
+   no-slip floor, which do feel their wall: that they are nonzero shows the test can fail). Then the fluid
+   moving uniformly towards it (U = (0, 0.2, 0)): the rows next to the slip wall feel it along its normal y
+   only (their acceleration's other components vanish to round-off, 1e-12 of the normal one), the rows that
+   see only fluid not at all. */
+static PetscErrorCode TestSlipWall(HbsphSim sim)
+{
+  HbsphParticles *P = sim->P;
+  const PetscInt  d = P->dim;
+  const PetscReal U[3] = {0.7, 0.0, 0.3}, V[3] = {0.0, 0.2, 0.0};
+  PetscReal       loc[5] = {0, 0, 0, 0, 0}, glob[5], nloc[3] = {0, 0, 0}, nglob[3];
+
+  PetscFunctionBeginUser;
+  if (!slip_walls) PetscFunctionReturn(0);
+  for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++) {
+    P->rho[i] = sim->eos.rho0;
+    for (PetscInt k = 0; k < d; k++) P->u[i * d + k] = HbsphIsFluid(P, i) ? U[k] : 0.0;
+  }
+  HbsphParticlesComputeVolumes(P, PETSC_FALSE);
+  PetscCall(HbsphUpdateOperatorGeometry(sim));
+  PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscBool noslip = PETSC_FALSE, slip = PETSC_FALSE;
+    PetscReal a = 0.0;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      if (sim->N->F[q] == 0.0) continue;
+      if (P->kind[j] == (PetscReal)HBSPH_KIND_WALL) noslip = PETSC_TRUE;
+      if (P->kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) slip = PETSC_TRUE;
+    }
+    for (PetscInt k = 0; k < d; k++) a = PetscMax(a, PetscAbsReal(P->av[i * d + k]));
+    if (noslip) {
+      loc[2] = PetscMax(loc[2], P->gd[i]);
+      loc[3] = PetscMax(loc[3], a);
+    } else {
+      loc[0] = PetscMax(loc[0], P->gd[i]);
+      loc[1] = PetscMax(loc[1], a);
+      if (slip) loc[4] = 1.0; /* a row next to the slip wall was checked */
+    }
+  }
+  PetscCall(MPIU_Allreduce(loc, glob, 5, MPIU_REAL, MPIU_MAX, sim->comm));
+  CHECK(glob[4] == 1.0, "free-slip wall: no fluid row sees it alone");
+  CHECK(glob[2] > 0.0 && glob[3] > 0.0, "free-slip wall: the rows next to the no-slip wall do not feel it (shear rate %g, acceleration %g)", (double)glob[2], (double)glob[3]);
+  CHECK(glob[0] <= 1e-12 * glob[2], "free-slip wall: a uniform flow has shear rate %g in a row away from the no-slip wall (tol 1e-12 of %g)", (double)glob[0], (double)glob[2]);
+  CHECK(glob[1] <= 1e-12 * glob[3], "free-slip wall: a uniform flow has viscous acceleration %g in a row away from the no-slip wall (tol 1e-12 of %g)", (double)glob[1], (double)glob[3]);
+  PetscCall(PetscPrintf(sim->comm, "free-slip wall, uniform flow along it: rows away from the no-slip wall: max shear rate %.3e, max |a_v| %.3e; rows next to it: %.3e, %.3e\n", (double)glob[0], (double)glob[1], (double)glob[2], (double)glob[3]));
+  /* towards it */
+  for (PetscInt i = 0; i < P->n_owned + P->n_ghost; i++)
+    for (PetscInt k = 0; k < d; k++) P->u[i * d + k] = HbsphIsFluid(P, i) ? V[k] : 0.0;
+  PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
+  PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
+  for (PetscInt i = 0; i < P->n_fluid; i++) {
+    PetscBool wall = PETSC_FALSE, slip = PETSC_FALSE;
+    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+      const PetscInt j = sim->N->idx[q];
+      if (sim->N->F[q] == 0.0 || HbsphIsFluid(P, j)) continue;
+      wall = PETSC_TRUE;
+      if (HbsphIsSlipWall(P, j)) slip = PETSC_TRUE;
+    }
+    if (!wall)
+      for (PetscInt k = 0; k < d; k++) nloc[0] = PetscMax(nloc[0], PetscAbsReal(P->av[i * d + k]));
+    else if (slip) {
+      PetscBool noslip = PETSC_FALSE;
+      for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++)
+        if (sim->N->F[q] != 0.0 && P->kind[sim->N->idx[q]] == (PetscReal)HBSPH_KIND_WALL) noslip = PETSC_TRUE;
+      if (noslip) continue;
+      nloc[1] = PetscMax(nloc[1], PetscAbsReal(P->av[i * d + 1]));
+      for (PetscInt k = 0; k < d; k++)
+        if (k != 1) nloc[2] = PetscMax(nloc[2], PetscAbsReal(P->av[i * d + k]));
+    }
+  }
+  PetscCall(MPIU_Allreduce(nloc, nglob, 3, MPIU_REAL, MPIU_MAX, sim->comm));
+  CHECK(nglob[1] > 0.0, "free-slip wall: a uniform flow towards it is not felt by the rows next to it");
+  CHECK(nglob[2] <= 1e-12 * nglob[1], "free-slip wall: a uniform flow towards it gives a tangential acceleration %g (tol 1e-12 of the normal %g)", (double)nglob[2], (double)nglob[1]);
+  CHECK(nglob[0] <= 1e-12 * nglob[1], "free-slip wall: a uniform flow towards it accelerates a row that sees no wall by %g (tol 1e-12 of %g)", (double)nglob[0], (double)nglob[1]);
+  PetscCall(PetscPrintf(sim->comm, "free-slip wall, uniform flow towards it: rows next to it: max |a_y| %.3e, max tangential |a| %.3e; rows without walls: max |a| %.3e\n", (double)nglob[1], (double)nglob[2], (double)nglob[0]));
+  PetscFunctionReturn(0);
+}
+
 static PetscErrorCode TestLinearGradient(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
@@ -413,7 +501,7 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
   const PetscInt  d = P->dim;
   SNES            snes;
   Vec             U, B, F, AU;
-  Mat             A;
+  Mat             A, Jp;
   PetscReal       nr, nf;
   PetscScalar    *u;
 
@@ -432,13 +520,16 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
   PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphViscousSolverPrepare(sim->vs));
   PetscCall(HbsphViscousSolverGetObjects(sim->vs, &snes, &U, &B, &A));
+  PetscCall(HbsphViscousSolverGetPicardOperator(sim->vs, &Jp));
   PetscCall(VecDuplicate(U, &F));
   PetscCall(VecDuplicate(U, &AU));
   PetscCall(SNESComputeFunction(snes, U, F));
   PetscCall(SNESComputeJacobian(snes, U, A, A));
-  PetscCall(MatMult(A, U, AU));
+  PetscCall(MatMult(Jp, U, AU)); /* A = As (x) I, or with free-slip walls the Picard operator A + N */
   /* AU - W b - g - F, g_i = theta dt w_i sum_walls mu_ij K_ij beta_ij U_j (the walls' velocities, which
-     the matrix does not see: they are the Picard iteration's right-hand side) */
+     the matrix does not see: they are the Picard iteration's right-hand side); a free-slip wall's
+     du_ij = -n n^T (u_i - U_j) has its u_i part in N (pair term and, with G-dependent residuals, its part of
+     G_i tau'_i): g holds its U_j part n n^T U_j (zero for walls at rest), so that N is checked here */
   {
     const PetscScalar *b, *f;
     PetscCall(VecGetArray(AU, &u));
@@ -446,16 +537,37 @@ static PetscErrorCode TestPicardConsistency(HbsphSim sim)
     PetscCall(VecGetArrayRead(F, &f));
     for (PetscInt i = 0; i < P->n_fluid; i++) {
       const PetscReal w = P->rho[i] / sim->eos.rho0;
-      PetscReal       g[HBSPH_MAX_DIM] = {0, 0, 0};
+      PetscReal       g[HBSPH_MAX_DIM] = {0, 0, 0}, Ss[9] = {0}, Gs[9], tau[HBSPH_MAX_DIM] = {0, 0, 0}, duU[HBSPH_MAX_DIM];
+      PetscBool       slip = PETSC_FALSE;
       for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
         const PetscInt       j = sim->N->idx[q];
         HbsphViscousPairTerm t;
         if (HbsphIsFluid(P, j)) continue;
+        if (HbsphIsSlipWall(P, j)) {
+          /* the free-slip wall's U_j part of du, n n^T U_j, and of G_i */
+          const PetscReal zero[HBSPH_MAX_DIM] = {0, 0, 0};
+          PetscReal       rij[HBSPH_MAX_DIM];
+          (void)HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
+          HbsphSlipWallDifference(d, &P->wnormal[j * d], zero, &P->u[j * d], duU);
+          HbsphGradientAdd(d, P->vol[j], sim->N->F[q], rij, duU, Ss);
+          slip = PETSC_TRUE;
+        }
         /* walls at rest or Morris: the pair term is c (U_j - u_i), c = mu_ij K_ij beta_ij w_ij */
         if (d == 2) HbsphViscousPair(2, sim, i, q, P->u, &t);
         else HbsphViscousPair(3, sim, i, q, P->u, &t);
         const PetscReal c = sim->theta * sim->dt * w * t.c;
-        for (PetscInt k = 0; k < d; k++) g[k] += c * P->u[j * d + k];
+        for (PetscInt k = 0; k < d; k++) g[k] += c * (t.slip ? duU[k] : P->u[j * d + k]);
+        if (t.quadratic)
+          for (PetscInt k = 0; k < d; k++) tau[k] -= c * t.v[k];
+      }
+      if (slip) {
+        /* the residual holds G_i tau'_i (quadratic walls, the consistent operator: PicardLoopOperators) with
+           tau'_i = -sum_quadratic c_ij v_ij + theta dt w_i mu_i s1_i; the slip walls' U_j part of G_i there */
+        if (sim->visc_op == HBSPH_VISC_OP_CONSISTENT)
+          for (PetscInt k = 0; k < d; k++) tau[k] += sim->theta * sim->dt * w * P->mu[i] * P->s1[i * d + k];
+        HbsphGradientApply(d, Ss, sim->need_R ? &P->R[i * d * d] : NULL, Gs);
+        for (PetscInt a = 0; a < d; a++)
+          for (PetscInt b = 0; b < d; b++) g[a] -= Gs[a * d + b] * tau[b];
       }
       for (PetscInt k = 0; k < d; k++) u[i * d + k] -= w * b[i * d + k] + g[k] + f[i * d + k];
     }
@@ -503,7 +615,8 @@ static PetscErrorCode TestExactJacobian(HbsphSim sim)
   HbsphParticlesComputeVolumes(P, PETSC_FALSE);
   PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphViscousSolverPrepare(sim->vs));
-  PetscCall(HbsphViscousSolverGetObjects(sim->vs, &snes, &U, NULL, &A));
+  PetscCall(HbsphViscousSolverGetObjects(sim->vs, &snes, &U, NULL, NULL));
+  PetscCall(HbsphViscousSolverGetPicardOperator(sim->vs, &A)); /* As (x) I, or with free-slip walls A + N */
   PetscCall(HbsphViscousSolverGetJacobian(sim->vs, &jac, &G));
   PetscCall(VecDuplicate(U, &V));
   PetscCall(VecDuplicate(U, &Up));
@@ -664,12 +777,13 @@ int main(int argc, char **argv)
     if (!has_ny) PetscCall(PetscOptionsInsertString(NULL, "-ny 11")); /* the default layout; -ny N to change it */
   }
   PetscCall(PetscOptionsGetBool(NULL, NULL, "-test_moving_walls", &moving_walls, NULL));
+  PetscCall(PetscOptionsGetBool(NULL, NULL, "-upper_wall_slip", &slip_walls, NULL));
   PetscCall(HbsphSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(HbsphSimSetFromOptions(sim));
   PetscCall(HbsphSimSetUp(sim));
   body_x = sim->body[0];
   PetscCall(TestUniformPressure(sim));
-  PetscCall(TestQuadraticLattice(sim));
+  if (!slip_walls) PetscCall(TestQuadraticLattice(sim)); /* 5: a no-slip flow */
   {
     char      csv[PETSC_MAX_PATH_LEN];
     PetscBool set;
@@ -678,7 +792,8 @@ int main(int argc, char **argv)
   }
   PetscCall(Disorder(sim));
   PetscCall(TestLinearGradient(sim));
-  PetscCall(TestCouetteDisordered(sim));
+  if (!slip_walls) PetscCall(TestCouetteDisordered(sim)); /* 6: the upper walls sliding */
+  PetscCall(TestSlipWall(sim));
   PetscCall(TestMomentum(sim));
   PetscCall(TestHalfLoop(sim));
   PetscCall(TestPicardConsistency(sim));

@@ -60,6 +60,14 @@ hbsph_mpi_test(mpi_terms_exact_gradient_norm_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/t
 hbsph_mpi_test(mpi_terms_exact_consistent_gradient_norm_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -visc_operator consistent -shear_rate_norm gradient -wall_beta_max 10)
 hbsph_mpi_test(mpi_terms_paper_gradient_norm_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -shear_rate_norm gradient)
 hbsph_mpi_test(mpi_terms_exact_3d_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -operators accurate -dim 3 -lx 0.3 -ny 7 -wall_beta_max 10)
+# ... with the upper wall free slip (-upper_wall_slip; issue 12's slump floor): the uniform flow of test 9,
+# and momentum, the Picard matrix against the residual, the exact Jacobian against central differences and
+# the explicit half loop with the slip wall's rows, for the paper's operators (SPH gradient, Morris form,
+# walls at rest; its exact Jacobian), the accurate set (quadratic no-slip walls, normalised operator,
+# Herschel-Bulkley) and the consistent operator with Morris walls (its s1_i and A_i without the slip wall)
+hbsph_mpi_test(mpi_terms_slip_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -upper_wall_slip)
+hbsph_mpi_test(mpi_terms_slip_accurate_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -upper_wall_slip -operators accurate -wall_beta_max 10)
+hbsph_mpi_test(mpi_terms_slip_consistent_2 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_terms.c 2 -upper_wall_slip -operators accurate -visc_operator consistent -wall_velocity morris -wall_beta_max 10)
 # Free-surface detection (issue 12) on a dam-break column (2D and 3D) and a slump block: exactly the outer
 # layer of the lattice flagged, and every class, lambda and normal equal to an O(N^2) brute force of the
 # same criterion, on the lattice and on disordered particles.

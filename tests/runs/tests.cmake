@@ -413,6 +413,21 @@ hbsph_run_test(run_couette_morris_ny21 2 CHECKS --max err_l2_rel=5e-4 --equal st
   ARGS ${BENCH} -ny 21 -dpdx 0 -upper_wall_speed 1 -rheology newtonian -hb_k 0.1 -wall_velocity morris -viscous_scheme explicit)
 hbsph_run_test(run_couette_hb_ny21 2 CHECKS --max err_l2_rel=0.0025 --equal steady=true ARGS ${BENCH} -ny 21 -dpdx 0 -upper_wall_speed 1)
 
+# A free-slip upper wall (-upper_wall_slip, HBSPH_KIND_SLIP_WALL): the profile is the lower half of the
+# channel of height 2 H, the incline's closed form. The benchmark's fluid at H = 0.25 m, 11 rows (9 fluid
+# rows, dx = H/9.5), to steady state, 2 ranks. Measured (docs/RESULTS.md "A free-slip wall"): 0.0078 with the
+# scene's default (accurate) operators under the newton preset and under picard (the same steady state
+# to 1e-8), 0.0038 Newtonian (k = 0.5), 0.0107 Newtonian with explicit viscosity (its steady criterion
+# stops on the pressure noise of the smaller step: 0.0088 at t = 20), 0.146 with the paper's operators
+# (their benchmark error at the equivalent 21 rows is 0.132); bounds 1.3 times the measured values.
+set(SLIP ${BENCH_DEFAULT} -height 0.25 -ny 11 -upper_wall_slip)
+hbsph_run_test(run_poiseuille_slip_ny11 2 CHECKS --max err_l2_rel=0.010 --equal steady=true --equal upper_wall_slip=true ARGS ${SLIP})
+hbsph_run_test(run_poiseuille_slip_picard_ny11 2 CHECKS --max err_l2_rel=0.010 --equal steady=true ARGS ${SLIP} -visc_solver picard)
+hbsph_run_test(run_poiseuille_slip_newtonian_ny11 2 CHECKS --max err_l2_rel=0.005 --equal steady=true ARGS ${SLIP} -rheology newtonian -hb_k 0.5)
+hbsph_run_test(run_poiseuille_slip_explicit_ny11 2 CHECKS --max err_l2_rel=0.014 --equal steady=true ARGS ${SLIP} -rheology newtonian -hb_k 0.5 -viscous_scheme explicit)
+hbsph_run_test(run_poiseuille_slip_paper_ny11 2 CHECKS --max err_l2_rel=0.19 --equal steady=true ARGS ${SLIP} -operators paper)
+hbsph_run_test(bad_upper_wall_slip_speed 2 CHECKS "--fail=-upper_wall_slip and -upper_wall_speed 1 exclude each other" ARGS ${BENCH} -upper_wall_slip -upper_wall_speed 1)
+
 # Scene options belong to their scene: given to another scene they are refused by name before any work;
 # -help lists every scene's options under its name. (The patterns match the message's ";" with ".": a ";"
 # in a CMake argument splits it into two.)
@@ -628,6 +643,12 @@ hbsph_run_test(run_dambreak_ranks2 2 CHECKS --same-csv front.csv ${HBSPH_RUN_OUT
 # plane-strain block at this coarse resolution; docs/RESULTS.md): bounds 0.3 .. 0.55.
 hbsph_run_test(run_slump_n10 2 CHECKS --equal at_rest=true --equal floor_end_reached=false --equal status=\"ok\"
   --max t_rest=1 --min slump_ratio=0.3 --max slump_ratio=0.55 ARGS -options_file ${FS}/slump.opts -slump_n 10 -progress_interval 0)
+# ... on a free-slip floor (-slump_slip): no floor friction holds the base, so the block slumps further than
+# the no-slip run's upper bound above and slides to the floor's ends (reported, floor_end_reached); the
+# slip walls' normal term keeps every particle in the tank (status ok; without it the 20-row run lost one
+# through the floor). Measured 0.655, at rest at t = 0.51 s: bounds 0.55 (the no-slip bound) to 0.8.
+hbsph_run_test(run_slump_slip_n10 2 CHECKS --equal at_rest=true --equal floor_slip=true --equal floor_end_reached=true --equal status=\"ok\"
+  --max t_rest=1 --min slump_ratio=0.55 --max slump_ratio=0.8 ARGS -options_file ${FS}/slump.opts -slump_n 10 -slump_slip -progress_interval 0)
 # The preflight's particle count of a tank scene (HbsphTankParticleEstimate: its walls' lattice points
 # counted, its block's fluid from the block's volume) against the particles the run makes. Without it the box's
 # volume over dx^3 gave 10 times the count of a 3D slump and refused a 1e5-particle run on a 24 GB node
@@ -648,6 +669,14 @@ hbsph_run_test(bad_ke_stop_zero 2 CHECKS "--fail=-ke_stop 0: allowed \\(0, 1\\)"
 hbsph_run_test(restart_dambreak_source 2 ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -max_steps 5 -checkpoint_interval 5 -progress_interval 0 FIXTURES_SETUP restart_db)
 hbsph_run_test(bad_restart_shift_continuity 2 CHECKS "--fail=-wall_velocity zero -shift_continuity flow: this run has .* -shift_continuity transport"
   ARGS -options_file ${FS}/dambreak.opts -dambreak_n 10 -shift_continuity transport -restart ${HBSPH_RUN_OUT}/restart_dambreak_source/checkpoint_00000005.h5 FIXTURES_REQUIRED restart_db)
+# A restart whose options disagree with the checkpoint's walls (free slip or not) is refused, both ways:
+# the particles' kinds come from the checkpoint, the pair loops from the options.
+hbsph_run_test(restart_slump_slip_source 2 ARGS -options_file ${FS}/slump.opts -slump_n 8 -slump_slip -max_steps 5 -checkpoint_interval 5 -progress_interval 0 FIXTURES_SETUP restart_slip)
+hbsph_run_test(bad_restart_slip_dropped 2 CHECKS "--fail=its walls are free slip, but this run's options ask for no-slip walls"
+  ARGS -options_file ${FS}/slump.opts -slump_n 8 -restart ${HBSPH_RUN_OUT}/restart_slump_slip_source/checkpoint_00000005.h5 FIXTURES_REQUIRED restart_slip)
+hbsph_run_test(restart_slump_noslip_source 2 ARGS -options_file ${FS}/slump.opts -slump_n 8 -max_steps 5 -checkpoint_interval 5 -progress_interval 0 FIXTURES_SETUP restart_noslip)
+hbsph_run_test(bad_restart_slip_added 2 CHECKS "--fail=its walls are no slip, but this run's options ask for free-slip walls"
+  ARGS -options_file ${FS}/slump.opts -slump_n 8 -slump_slip -restart ${HBSPH_RUN_OUT}/restart_slump_noslip_source/checkpoint_00000005.h5 FIXTURES_REQUIRED restart_noslip)
 hbsph_run_test(bad_shift_continuity 2 CHECKS "--fail=-shift_continuity sideways: allowed transport flow" ARGS -options_file ${FS}/dambreak.opts -shift_continuity sideways)
 hbsph_run_test(bad_shift_continuity_unused 2 CHECKS "--fail=-shift_continuity flow: not used by this run" ARGS -options_file ${FS}/incline.opts -shift_continuity flow)
 hbsph_run_test(bad_dambreak_a 2 CHECKS "--fail=-dambreak_a -0.1: allowed > 0" ARGS -options_file ${FS}/dambreak.opts -dambreak_a -0.1)
