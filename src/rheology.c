@@ -46,9 +46,9 @@ PetscErrorCode HbsphRheologyFinalizePackage(void)
 /* The velocity gradient, shear rate and viscosity of the owned fluid particles (d and the wall velocity
    fixed by the dispatch), over each row's pairs within the support, without per-pair branches: the
    velocity difference is -w_j (u_i - u_j) with w_j = 1 for a fluid neighbour and beta for a wall (1 at
-   rest or moving, HbsphWallBeta with -wall_velocity morris; with slip, sim->slip_walls, one branch per pair:
-   0 for a free-slip wall, plus its normal difference), which is bitwise u_j - u_i and
-   -beta (u_i - U_j). */
+   rest or moving, HbsphWallBeta with -wall_velocity morris), which is bitwise u_j - u_i and
+   -beta (u_i - U_j); with slip (sim->slip_walls, one branch per pair) a free-slip wall's normal difference
+   instead (HbsphSlipWallDifference). */
 HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, const PetscBool slip, HbsphSim sim, const PetscReal *u_, PetscReal *Gout)
 {
   HbsphParticles *P = sim->P;
@@ -68,16 +68,17 @@ HBSPH_INLINE void ShearRateLoop(const PetscInt d, const PetscBool morris, const 
       for (PetscInt k = 0; k < d; k++) rij[k] = xi[k] - x[j * d + k]; /* F(r) is cached per pair */
       const PetscReal Fq = F[q], Vj = vol[j];
       const PetscBool fluid = (PetscBool)(kind[j] == (PetscReal)HBSPH_KIND_FLUID);
-      const PetscReal wj    = fluid ? 1.0 : (morris ? HbsphWallBeta(sim, i, j) : (slip ? HbsphWallNoSlip(kind[j]) : 1.0));
-      for (PetscInt a = 0; a < d; a++) {
-        const PetscReal dua = -wj * (ui[a] - u[j * d + a]) * Vj * Fq;
-        for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
-      }
-      if (slip && kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) { /* w_j = 0: the normal part alone */
+      if (slip && kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) { /* its normal difference alone */
         PetscReal du[HBSPH_MAX_DIM];
         HbsphSlipWallDifference(d, &P->wnormal[j * d], ui, &u[j * d], du);
         for (PetscInt a = 0; a < d; a++)
           for (PetscInt b = 0; b < d; b++) G[a * d + b] += du[a] * Vj * Fq * rij[b];
+        continue;
+      }
+      const PetscReal wj = (fluid || !morris) ? 1.0 : HbsphWallBeta(sim, i, j);
+      for (PetscInt a = 0; a < d; a++) {
+        const PetscReal dua = -wj * (ui[a] - u[j * d + a]) * Vj * Fq;
+        for (PetscInt b = 0; b < d; b++) G[a * d + b] += dua * rij[b];
       }
     }
     P->gd[i] = HbsphShearRate(sim->shear_norm, d, G);

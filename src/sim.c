@@ -273,9 +273,10 @@ PetscErrorCode HbsphSimSetUp(HbsphSim sim)
     PetscCall(HbsphSimRebuild(sim));
   }
   PetscCall(HbsphParticlesGlobalCounts(sim->P, sim->comm, &sim->n_fluid_global, &sim->n_total_global));
-  {
-    /* free-slip walls come from the scene's options (-upper_wall_slip, -slump_slip), their particles from a
-       checkpoint on restart: the two must agree (the pair loops are chosen by the first) */
+  if (sim->restarted) {
+    /* free-slip walls come from the scene's options (-upper_wall_slip, -slump_slip), which choose the pair
+       loops and the solver's operators (sim->slip_walls), their particles from the checkpoint: the two must
+       agree */
     PetscBool slip = PETSC_FALSE;
     for (PetscInt i = sim->P->n_fluid; i < sim->P->n_owned && !slip; i++) slip = HbsphIsSlipWall(sim->P, i);
     PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &slip, 1, MPIU_BOOL, MPI_LOR, sim->comm));

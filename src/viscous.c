@@ -13,8 +13,8 @@
 /* Over each row's pairs within the support, without per-pair branches: a_i += (c w_j) (u_j - u_i) with
    w_j = 1 for a fluid neighbour and beta for a wall (1 at rest or moving; HbsphWallBeta with -wall_velocity
    morris), which is bitwise c (u_j - u_i) and -(c beta) (u_i - U_j); the pair viscosity is selected, not
-   branched on. A free-slip wall (slip: a scene that has them, sim->slip_walls; one branch per pair) has
-   w_j = 0 and adds its normal difference c du (HbsphSlipWallDifference). */
+   branched on. A free-slip wall (slip: a scene that has them, sim->slip_walls; one branch per pair) adds
+   its normal difference c du instead (HbsphSlipWallDifference). */
 HBSPH_INLINE void ViscousLoop(const PetscInt d, const PetscBool morris, const PetscBool slip, HbsphSim sim, const PetscReal *u_, PetscReal *av)
 {
   const HbsphParticles *P = sim->P;
@@ -43,14 +43,15 @@ HBSPH_INLINE void ViscousLoop(const PetscInt d, const PetscBool morris, const Pe
       const PetscReal mean_ij = HbsphViscosityPairMean(mean, mui, mu[j]);
       const PetscReal muij    = (!fluid && wall_pair) ? mui : mean_ij; /* HbsphPairViscosity */
       const PetscReal c       = muij * HbsphViscousK(mass[j], rhoi, rho[j], F[q], r2, eta2);
-      const PetscReal wj      = fluid ? 1.0 : (morris ? HbsphWallBeta(sim, i, j) : (slip ? HbsphWallNoSlip(kind[j]) : 1.0));
-      const PetscReal cw      = c * wj; /* a wall: u_j - u_i = -beta (u_i - U_j) */
-      for (PetscInt k = 0; k < d; k++) a[k] += cw * (u[j * d + k] - ui[k]);
-      if (slip && kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) { /* w_j = 0: the normal part alone */
+      if (slip && kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) { /* its normal difference alone */
         PetscReal du[HBSPH_MAX_DIM];
         HbsphSlipWallDifference(d, &P->wnormal[j * d], ui, &u[j * d], du);
         for (PetscInt k = 0; k < d; k++) a[k] += c * du[k];
+        continue;
       }
+      const PetscReal wj = (fluid || !morris) ? 1.0 : HbsphWallBeta(sim, i, j);
+      const PetscReal cw = c * wj; /* a wall: u_j - u_i = -beta (u_i - U_j) */
+      for (PetscInt k = 0; k < d; k++) a[k] += cw * (u[j * d + k] - ui[k]);
     }
     for (PetscInt k = 0; k < d; k++) av[i * d + k] = a[k];
   }

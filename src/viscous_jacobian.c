@@ -61,10 +61,10 @@ struct _n_HbsphViscousJacobian {
   PetscReal *rc, *rgq;
   PetscInt   cap_pairs, cap_local;
   PetscBool  merged; /* some row lists a neighbour twice (two periodic images in reach): the product takes A x from As */
-  /* free-slip walls (HBSPH_KIND_SLIP_WALL) in this rank's lists: their pair terms -c_ij n n^T u_i are not
+  /* free-slip walls (HBSPH_KIND_SLIP_WALL; a scene with them, sim->slip_walls): their pair terms -c_ij n n^T u_i are not
      scalar, so As leaves them out, and the Picard operator (a shell A + N, viscous_solver.c) and the exact
      Jacobian's product and assembly add N_i = theta dt w_i sum_slip c_ij n_j n_j^T (plus, with G-dependent
-     residuals, their part of G_i tau'_i), d x d per fluid row (allocated only then) */
+     residuals, their part of G_i tau'_i), d x d per fluid row (allocated only for such scenes) */
   PetscReal *nslip;
   PetscInt   cap_nslip;
 };
@@ -219,15 +219,10 @@ PetscErrorCode HbsphViscousJacobianSetUp(HbsphViscousJacobian jac)
       PetscCall(PetscMalloc5(d * jac->cap_local, &jac->eself, d * jac->cap_local, &jac->cself, jac->cap_local, &jac->dmu, d * jac->cap_local, &jac->xw, jac->cap_local, &jac->zw));
     }
   }
-  {
-    PetscBool slip = PETSC_FALSE;
-    for (PetscInt i = nf; i < nloc && !slip; i++) slip = HbsphIsSlipWall(P, i);
-    if (!slip) PetscCall(PetscFree(jac->nslip));
-    else if (!jac->nslip || nf > jac->cap_nslip) {
-      PetscCall(PetscFree(jac->nslip));
-      jac->cap_nslip = nf + nf / 8 + 1;
-      PetscCall(PetscCalloc1(d * d * jac->cap_nslip, &jac->nslip));
-    }
+  if (sim->slip_walls && (!jac->nslip || nf > jac->cap_nslip)) {
+    PetscCall(PetscFree(jac->nslip));
+    jac->cap_nslip = nf + nf / 8 + 1;
+    PetscCall(PetscCalloc1(d * d * jac->cap_nslip, &jac->nslip));
   }
   for (PetscInt i = 0; i < nf; i++) maxrow = PetscMax(maxrow, off[i + 1] - off[i]);
   PetscCall(PetscMalloc2(maxrow + 1, &col, maxrow + 1, &pair));
@@ -489,11 +484,10 @@ HBSPH_INLINE void ExactLoop(const PetscInt d, HbsphViscousJacobian jac, const Pe
       const PetscReal F     = sim->N->F[q];
       PetscReal       rij[HBSPH_MAX_DIM], g[HBSPH_MAX_DIM], e[HBSPH_MAX_DIM], dmi, dmj;
       const PetscReal r2   = HbsphPairSeparation(d, &P->x[i * d], &P->x[j * d], rij);
-      const PetscReal beta = fluid ? 1.0 : HbsphWallBeta(sim, i, j);
+      const PetscBool slip = HbsphIsSlipWall(P, j);
+      const PetscReal beta = fluid ? 1.0 : (slip ? 0.0 : HbsphWallBeta(sim, i, j)); /* a free-slip wall: its normal difference sdu */
       const PetscReal K    = -tdt * w * HbsphViscousK(P->mass[j], P->rho[i], P->rho[j], F, r2, sim->eta2);
       const PetscReal c    = -K * HbsphPairViscosity(sim, i, j); /* the Picard pair coefficient */
-
-      const PetscBool slip = HbsphIsSlipWall(P, j);
       PetscReal       sdu[HBSPH_MAX_DIM] = {0, 0, 0};
       if (fluid) {
         const PetscInt sl = jac->slot[q];
@@ -781,7 +775,6 @@ PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J
   PetscScalar    *vals;
   Mat             E, S, C, CS, Aaij;
   Vec             dmu;
-  PetscBool       slip;
 
   PetscFunctionBeginUser;
   PetscCheck(!jac->ops, jac->sim->comm, PETSC_ERR_SUP, "The assembled exact Jacobian is that of the paper's operators (-visc_jacobian assembled -operators paper)");
@@ -849,12 +842,11 @@ PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J
   PetscCall(MatConvert(jac->A, MATAIJ, MAT_INITIAL_MATRIX, &Aaij));
   PetscCall(MatAXPY(*J, 1.0, Aaij, DIFFERENT_NONZERO_PATTERN));
   PetscCall(MatDestroy(&Aaij));
-  PetscCall(HbsphViscousJacobianHasSlip(jac, &slip));
-  if (slip) {
-    /* the free-slip walls' N_i, d x d on the diagonal (on every rank: the calls are collective) */
+  if (sim->slip_walls) {
+    /* the free-slip walls' N_i, d x d on the diagonal */
     Mat Ns;
     PetscCall(CreateAIJ(sim->comm, nf * d, nf * d, d, &Ns));
-    for (PetscInt i = 0; i < nf && jac->nslip; i++)
+    for (PetscInt i = 0; i < nf; i++)
       for (PetscInt a = 0; a < d; a++) {
         PetscInt r = (jac->fstart + i) * d + a, cl[HBSPH_MAX_DIM];
         for (PetscInt b = 0; b < d; b++) cl[b] = (jac->fstart + i) * d + b;
@@ -870,14 +862,6 @@ PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J
   PetscCall(MatDestroy(&S));
   PetscCall(MatDestroy(&C));
   PetscCall(VecDestroy(&dmu));
-  PetscFunctionReturn(0);
-}
-
-PetscErrorCode HbsphViscousJacobianHasSlip(HbsphViscousJacobian jac, PetscBool *slip)
-{
-  PetscFunctionBeginUser;
-  *slip = jac->nslip ? PETSC_TRUE : PETSC_FALSE;
-  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, slip, 1, MPIU_BOOL, MPI_LOR, jac->sim->comm));
   PetscFunctionReturn(0);
 }
 

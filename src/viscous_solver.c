@@ -508,16 +508,12 @@ static PetscErrorCode SetUpLayout(HbsphViscousSolver vs)
     vs->capG = nf * d * d + (nf * d * d) / 8;
     PetscCall(PetscMalloc1(vs->capG, &vs->G));
   }
-  {
-    PetscBool slip;
-    PetscCall(HbsphViscousJacobianHasSlip(vs->jac, &slip));
-    if (slip) {
-      PetscCall(MatCreateShell(sim->comm, nf * d, nf * d, PETSC_DETERMINE, PETSC_DETERMINE, vs, &vs->Jp));
-      PetscCall(MatShellSetOperation(vs->Jp, MATOP_MULT, (void (*)(void))PicardShellMult));
-    } else {
-      PetscCall(PetscObjectReference((PetscObject)A));
-      vs->Jp = A;
-    }
+  if (sim->slip_walls) {
+    PetscCall(MatCreateShell(sim->comm, nf * d, nf * d, PETSC_DETERMINE, PETSC_DETERMINE, vs, &vs->Jp));
+    PetscCall(MatShellSetOperation(vs->Jp, MATOP_MULT, (void (*)(void))PicardShellMult));
+  } else {
+    PetscCall(PetscObjectReference((PetscObject)A));
+    vs->Jp = A;
   }
   switch (vs->jtype) {
   case HBSPH_VISC_JACOBIAN_PICARD:

@@ -200,16 +200,15 @@ static inline PetscReal HbsphPairViscosity(HbsphSim sim, PetscInt i, PetscInt j)
 /* beta of fluid particle i and wall particle j: the wall shows i the velocity u_j with
    u_i - u_j = beta (u_i - U_j), U_j the wall particle's prescribed velocity (P->u); beta = 1 for walls
    that carry their own velocity (-wall_velocity zero), HbsphMorrisBeta for Morris's extrapolation, with
-   d_i the distance of i from the tangent plane of j's wall surface (HbsphWallPlaneDistance); 0 for a
-   free-slip wall (HBSPH_KIND_SLIP_WALL) whatever -wall_velocity: its difference is the normal one of
-   HbsphSlipWallDifference, which the scalar Picard matrix cannot hold (HbsphViscousJacobian keeps it as N,
-   added to the Picard operator and the exact Jacobian). Shared by the shear rate, the residual, the matrix
-   and the tests. */
+   d_i the distance of i from the tangent plane of j's wall surface (HbsphWallPlaneDistance). Shared by the
+   shear rate, the residual, the matrix and the tests. For no-slip walls only: every caller takes a
+   free-slip wall (HBSPH_KIND_SLIP_WALL) apart first, whose difference is the normal one of
+   HbsphSlipWallDifference (not scalar: HbsphViscousJacobian keeps it as N, added to the Picard operator and
+   the exact Jacobian). */
 static inline PetscReal HbsphWallBeta(HbsphSim sim, PetscInt i, PetscInt j)
 {
   const HbsphParticles *P = sim->P;
   const PetscInt        d = P->dim;
-  if (P->kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) return 0.0;
   if (sim->wall_vel == HBSPH_WALL_VEL_ZERO) return 1.0;
   return HbsphMorrisBeta(HbsphWallPlaneDistance(d, &P->wnormal[j * d], P->woffset[j], &P->x[i * d]), P->wdist[j], sim->wall_beta_max);
 }
@@ -226,10 +225,10 @@ static inline PetscReal HbsphWallPairGeometry(HbsphSim sim, PetscInt i, PetscInt
 }
 
 /* f of the wall difference u_j - u_i = -f (u_i - U_j) (+ G_i v for quadratic walls), operators.h:
-   1 for walls with their own velocity, beta Morris, beta^2 quadratic; 0 for a free-slip wall. */
+   1 for walls with their own velocity, beta Morris, beta^2 quadratic (no-slip walls, HbsphWallBeta). */
 static inline PetscReal HbsphWallFactor(HbsphSim sim, PetscInt i, PetscInt j)
 {
-  return HbsphWallNoSlip(sim->P->kind[j]) * HbsphWallDiffFactor(sim->wall_vel, HbsphWallBeta(sim, i, j));
+  return HbsphWallDiffFactor(sim->wall_vel, HbsphWallBeta(sim, i, j));
 }
 
 /* operators.c: the per-step matrices of the operator options (R_i, n_i, A_i, s1_i, the interpolation of
@@ -298,9 +297,8 @@ PetscErrorCode HbsphViscousJacobianAssembleExact(HbsphViscousJacobian jac, const
 PetscErrorCode HbsphViscousJacobianMult(HbsphViscousJacobian jac, Vec x, Vec y);
 PetscErrorCode HbsphViscousJacobianGetAssembled(HbsphViscousJacobian jac, Mat *J);
 PetscErrorCode HbsphViscousJacobianGetPicard(HbsphViscousJacobian jac, Mat *As, Mat *A);
-/* Free-slip walls: whether any rank's lists hold one (collective), and y += N x, their pair terms' normal
-   part that the scalar Picard matrix leaves out (the Picard operator is then A + N, a shell). */
-PetscErrorCode HbsphViscousJacobianHasSlip(HbsphViscousJacobian jac, PetscBool *slip);
+/* Free-slip walls (sim->slip_walls): y += N x, their pair terms' normal part that the scalar Picard matrix
+   leaves out (the Picard operator is then A + N, a shell). */
 PetscErrorCode HbsphViscousJacobianSlipMultAdd(HbsphViscousJacobian jac, Vec x, Vec y);
 PetscErrorCode HbsphViscousJacobianSetRecord(HbsphViscousJacobian jac, PetscBool record);
 PetscErrorCode HbsphViscousJacobianGetRecord(HbsphViscousJacobian jac, PetscBool *record);

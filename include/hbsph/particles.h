@@ -80,14 +80,6 @@ PetscErrorCode HbsphParticlesAppend(HbsphParticles *P, const PetscReal *x, const
 PetscErrorCode HbsphParticlesCountFluid(HbsphParticles *P);
 PetscErrorCode HbsphParticlesGlobalCounts(const HbsphParticles *P, MPI_Comm comm, PetscInt64 *n_fluid, PetscInt64 *n_total);
 
-/* The weight of a wall particle's velocity difference in the viscous term and the shear rate for walls with
-   their own velocity: 1 (no slip), 0 for a free-slip wall (kind of a wall particle), whose normal part
-   HbsphSlipWallDifference adds. */
-static inline PetscReal HbsphWallNoSlip(PetscReal kind)
-{
-  return kind == (PetscReal)HBSPH_KIND_SLIP_WALL ? 0.0 : 1.0;
-}
-
 /* The velocity difference a free-slip wall particle (normal n of its wall surface, velocity U) shows a
    fluid particle of velocity u_i: du = -(n . (u_i - U)) n, the normal part of the no-slip wall's
    difference at rest, and no tangential part (a ghost with u_i's tangential velocity). */

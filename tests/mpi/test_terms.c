@@ -290,6 +290,19 @@ static PetscErrorCode Disorder(HbsphSim sim)
    moving uniformly towards it (U = (0, 0.2, 0)): the rows next to the slip wall feel it along its normal y
    only (their acceleration's other components vanish to round-off, 1e-12 of the normal one), the rows that
    see only fluid not at all. */
+/* The kinds of wall within fluid row i's support: no-slip and free-slip. */
+static void RowWalls(HbsphSim sim, PetscInt i, PetscBool *noslip, PetscBool *slip)
+{
+  const HbsphParticles *P = sim->P;
+  *noslip = *slip = PETSC_FALSE;
+  for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
+    const PetscInt j = sim->N->idx[q];
+    if (sim->N->F[q] == 0.0) continue;
+    if (P->kind[j] == (PetscReal)HBSPH_KIND_WALL) *noslip = PETSC_TRUE;
+    if (HbsphIsSlipWall(P, j)) *slip = PETSC_TRUE;
+  }
+}
+
 static PetscErrorCode TestSlipWall(HbsphSim sim)
 {
   HbsphParticles *P = sim->P;
@@ -308,14 +321,9 @@ static PetscErrorCode TestSlipWall(HbsphSim sim)
   PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscBool noslip = PETSC_FALSE, slip = PETSC_FALSE;
+    PetscBool noslip, slip;
     PetscReal a = 0.0;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      if (sim->N->F[q] == 0.0) continue;
-      if (P->kind[j] == (PetscReal)HBSPH_KIND_WALL) noslip = PETSC_TRUE;
-      if (P->kind[j] == (PetscReal)HBSPH_KIND_SLIP_WALL) slip = PETSC_TRUE;
-    }
+    RowWalls(sim, i, &noslip, &slip);
     for (PetscInt k = 0; k < d; k++) a = PetscMax(a, PetscAbsReal(P->av[i * d + k]));
     if (noslip) {
       loc[2] = PetscMax(loc[2], P->gd[i]);
@@ -338,20 +346,11 @@ static PetscErrorCode TestSlipWall(HbsphSim sim)
   PetscCall(HbsphComputeShearRate(sim, P->u, NULL));
   PetscCall(HbsphComputeViscousAcceleration(sim, P->u, P->av));
   for (PetscInt i = 0; i < P->n_fluid; i++) {
-    PetscBool wall = PETSC_FALSE, slip = PETSC_FALSE;
-    for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++) {
-      const PetscInt j = sim->N->idx[q];
-      if (sim->N->F[q] == 0.0 || HbsphIsFluid(P, j)) continue;
-      wall = PETSC_TRUE;
-      if (HbsphIsSlipWall(P, j)) slip = PETSC_TRUE;
-    }
-    if (!wall)
+    PetscBool noslip, slip;
+    RowWalls(sim, i, &noslip, &slip);
+    if (!noslip && !slip)
       for (PetscInt k = 0; k < d; k++) nloc[0] = PetscMax(nloc[0], PetscAbsReal(P->av[i * d + k]));
-    else if (slip) {
-      PetscBool noslip = PETSC_FALSE;
-      for (PetscInt q = sim->N->offset[i]; q < sim->N->offset[i + 1]; q++)
-        if (sim->N->F[q] != 0.0 && P->kind[sim->N->idx[q]] == (PetscReal)HBSPH_KIND_WALL) noslip = PETSC_TRUE;
-      if (noslip) continue;
+    else if (slip && !noslip) {
       nloc[1] = PetscMax(nloc[1], PetscAbsReal(P->av[i * d + 1]));
       for (PetscInt k = 0; k < d; k++)
         if (k != 1) nloc[2] = PetscMax(nloc[2], PetscAbsReal(P->av[i * d + k]));
